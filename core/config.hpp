@@ -55,6 +55,10 @@ struct SegmentationConfig {
   FitnessScore fitness = FitnessScore::kPaperEq1;
   double min_fitness = 1.5;   ///< Eq. 1 ratio N(1.2 r)/N(0.5 r) must exceed this
   double nms_radius_m = 1.0;  ///< published code: NMS in a 1 m XY ball
+  /// Not in the paper (1 = its behaviour): a candidate survives only when candidates of at least
+  /// this many different bands agree on its axis. Shrubs, stubs and branches show in one band; a
+  /// stem of an inventory tree in all three (docs/SEGMENTATION.md, "Band support").
+  std::int32_t min_supporting_bands = 2;
   double assignment_max_distance_m = 5.0;
 };
 
@@ -82,6 +86,11 @@ struct ReconstructionConfig {
   double radius_window_high = 1.05;
   std::int32_t max_slice_failures = 5;
   double dbh_height_m = 1.3;
+  /// Not in the paper: trees whose DBH estimate (the larger of the reconstructed DBH and twice
+  /// the mean segmentation radius) is below this are counted but not listed in the tree list:
+  /// the caliper limit of an inventory (10 cm) less 2 cm of measurement margin. Saplings and
+  /// regeneration are stems too, but no forester lists them. 0 lists every tree.
+  double min_listed_dbh_m = 0.08;
   CircleFitterKind fitter = CircleFitterKind::kRht;
   double canopy_min_height_m = 2.0;             ///< above the global terrain
   double canopy_axis_distance_diameters = 2.0;  ///< farther than this many diameters from the axis

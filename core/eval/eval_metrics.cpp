@@ -194,4 +194,43 @@ Result<double> GridSampler::sample(double x_m, double y_m) const {
   return fail(ErrorCode::kNotFound, "no terrain here");
 }
 
+PointXY RigidXY::apply(const PointXY& p) const {
+  const double c = std::cos(yaw_rad), s = std::sin(yaw_rad);
+  return {c * p.x_m - s * p.y_m + dx_m, s * p.x_m + c * p.y_m + dy_m};
+}
+
+Result<RigidXY> fit_rigid_xy(std::span<const PointXY> from, std::span<const PointXY> to) {
+  if (from.size() != to.size() || from.size() < 2) {
+    return fail(ErrorCode::kInvalidArgument,
+                "rigid alignment: expected at least two index-aligned pairs, found " +
+                    std::to_string(from.size()) + " and " + std::to_string(to.size()));
+  }
+  const double n = static_cast<double>(from.size());
+  double fx = 0.0, fy = 0.0, tx = 0.0, ty = 0.0;
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    fx += from[i].x_m;
+    fy += from[i].y_m;
+    tx += to[i].x_m;
+    ty += to[i].y_m;
+  }
+  fx /= n;
+  fy /= n;
+  tx /= n;
+  ty /= n;
+  // The yaw maximising sum <R a_i, b_i> over the centred pairs: atan2(sum a x b, sum a . b).
+  double dot = 0.0, cross = 0.0;
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    const double ax = from[i].x_m - fx, ay = from[i].y_m - fy;
+    const double bx = to[i].x_m - tx, by = to[i].y_m - ty;
+    dot += ax * bx + ay * by;
+    cross += ax * by - ay * bx;
+  }
+  RigidXY r;
+  r.yaw_rad = (dot == 0.0 && cross == 0.0) ? 0.0 : std::atan2(cross, dot);
+  const double c = std::cos(r.yaw_rad), s = std::sin(r.yaw_rad);
+  r.dx_m = tx - (c * fx - s * fy);
+  r.dy_m = ty - (s * fx + c * fy);
+  return r;
+}
+
 }  // namespace sylva::eval

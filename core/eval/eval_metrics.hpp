@@ -32,6 +32,20 @@ struct Matching {
 Matching match_nearest_pairs(std::span<const PointXY> detections, std::span<const PointXY> truths,
                              double radius_m);
 
+/// A rigid motion of the XY plane: p' = R(yaw) p + (dx, dy).
+struct RigidXY {
+  double yaw_rad = 0.0;
+  double dx_m = 0.0;
+  double dy_m = 0.0;
+  [[nodiscard]] PointXY apply(const PointXY& p) const;
+};
+
+/// The rigid motion (no scale) that maps `from` onto `to` in the least-squares sense (2-D
+/// Procrustes / Umeyama without scale). Pairs are index-aligned; kInvalidArgument for fewer than
+/// two pairs or different sizes; one pair gives a pure translation only when `from` has a single
+/// point, so at least two are required for the yaw.
+Result<RigidXY> fit_rigid_xy(std::span<const PointXY> from, std::span<const PointXY> to);
+
 /// Error statistics of a set of signed errors (result - truth).
 struct ErrorStats {
   std::size_t n = 0;

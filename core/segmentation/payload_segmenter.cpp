@@ -3,6 +3,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -46,6 +47,11 @@ Status check_config(const MethodConfig& config, std::size_t max_points) {
                       std::to_string(hi));
     }
   }
+  if (s.min_supporting_bands < 1 || s.min_supporting_bands > 3) {
+    return fail(ErrorCode::kInvalidArgument,
+                "segmentation.min_supporting_bands: expected 1, 2 or 3, found " +
+                    std::to_string(s.min_supporting_bands));
+  }
   if (s.min_cluster_points < 1) {
     return fail(ErrorCode::kInvalidArgument,
                 "segmentation.min_cluster_points: expected >= 1, found " +
@@ -63,6 +69,26 @@ Status check_config(const MethodConfig& config, std::size_t max_points) {
     return fail(ErrorCode::kInvalidArgument, "reconstruction.dbh_height_m: expected a number");
   }
   return ok_status();
+}
+
+/// Two candidates closer than this (or their mean radius) at a common height describe one stem.
+constexpr double kMinSupportDistance_m = 0.1;
+
+/// Whether candidates of two different bands describe the same stem: their axes, both taken at
+/// the height halfway between the bands' middles, are within the support distance, and their
+/// radii within a factor two (taper between bands is far less, a branch beside a stem more).
+bool axes_agree(const CylinderCandidate& a, const CylinderCandidate& b,
+                const SegmentationConfig& seg) {
+  const auto mid = [&](std::uint32_t band) {
+    return 0.5 * (seg.band_low_m[band] + seg.band_high_m[band]);
+  };
+  const double z = 0.5 * (mid(a.band) + mid(b.band));
+  const Point3d pa = axis_at_height(a.cylinder, z);
+  const Point3d pb = axis_at_height(b.cylinder, z);
+  const double ra = a.cylinder.radius_m, rb = b.cylinder.radius_m;
+  if (ra > 2.0 * rb || rb > 2.0 * ra) return false;
+  const double tolerance = std::max(kMinSupportDistance_m, 0.5 * (ra + rb));
+  return std::hypot(pa.x_m - pb.x_m, pa.y_m - pb.y_m) <= tolerance;
 }
 
 }  // namespace
@@ -95,6 +121,7 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
       static_cast<std::size_t>(std::max(seg.min_cluster_points, seg.dbscan_min_points));
   const std::size_t max_candidates = max_points / per_cluster + 3;
   candidates_.allocate(max_candidates);
+  support_.allocate(max_candidates);
   kept_.allocate(max_candidates);
   kept_fitness_.allocate(max_candidates);
   clusters_.allocate(max_candidates);
@@ -218,7 +245,34 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
     }
   }
 
-  // 5. NMS over every band's candidates at breast height.
+  // 5. Band support: a candidate stays only when candidates of min_supporting_bands different
+  // bands (its own included) agree on its axis. A stem shows in every band below its crown;
+  // shrubs, stubs, saplings' tops and branch forks in one. Compacted in place, order kept.
+  if (seg.min_supporting_bands > 1) {
+    support_.clear();
+    for (const CylinderCandidate& c : candidates_) {
+      (void)support_.try_push_back(static_cast<std::uint8_t>(1u << c.band));
+    }
+    for (std::size_t i = 0; i < candidates_.size(); ++i) {
+      for (std::size_t j = i + 1; j < candidates_.size(); ++j) {
+        if (candidates_[i].band == candidates_[j].band) continue;
+        if (!axes_agree(candidates_[i], candidates_[j], seg)) continue;
+        support_[i] = static_cast<std::uint8_t>(support_[i] | (1u << candidates_[j].band));
+        support_[j] = static_cast<std::uint8_t>(support_[j] | (1u << candidates_[i].band));
+      }
+    }
+    std::size_t kept_candidates = 0;
+    for (std::size_t i = 0; i < candidates_.size(); ++i) {
+      if (std::popcount(static_cast<unsigned>(support_[i])) < seg.min_supporting_bands) {
+        ++stats.unsupported_candidates;
+        continue;
+      }
+      candidates_[kept_candidates++] = candidates_[i];
+    }
+    candidates_.truncate(kept_candidates);
+  }
+
+  // 6. NMS over every band's candidates at breast height.
   const double dbh_m = config_.reconstruction.dbh_height_m;
   std::uint32_t overflow = 0;
   suppress_non_maxima(candidates_.span(), dbh_m, seg.nms_radius_m, kept_, overflow);
@@ -235,7 +289,7 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
     }
   }
 
-  // 6. Nearest-axis assignment of every normalised point, then one cluster per axis.
+  // 7. Nearest-axis assignment of every normalised point, then one cluster per axis.
   const std::span<std::int32_t> axis_of(labels_.data(), m);
   const AssignmentStats assigned =
       assign_to_axes(normalised, kept_.span(), seg.assignment_max_distance_m, axis_of);

@@ -6,7 +6,8 @@
 // normalise every finite non-ground point (h = z - cloth(x, y); points where the cloth is unknown
 // are counted and skipped); cut the three height bands; DBSCAN each band in 3-D; fit a band
 // cylinder (two circles, the configured circle fitter) to every cluster of at least
-// min_cluster_points; non-maximum suppression over the candidates of all bands at dbh_height_m;
+// min_cluster_points; keep the candidates that candidates of min_supporting_bands bands agree
+// with; non-maximum suppression over the candidates of all bands at dbh_height_m;
 // assign every normalised non-ground point to its nearest kept axis within
 // assignment_max_distance_m; emit one cluster per kept axis with its points in the sensor frame
 // (the input points themselves, so no rounding is added) and its axis point at dbh_height_m above
@@ -65,8 +66,9 @@ struct SegmentationStats {
   std::uint64_t small_clusters = 0;       ///< DBSCAN clusters below min_cluster_points, not fitted
   std::uint64_t truncated_slices = 0;     ///< cylinder slices cut to kMaxSlicePoints
   std::uint64_t rejected_by_fitness = 0;  ///< of rejected_candidates: the fitness threshold
-  std::uint64_t suppressed_candidates = 0;  ///< candidates removed by NMS
-  std::uint64_t refined_axis_points = 0;    ///< axis points from a circle fit at dbh_height_m
+  std::uint64_t suppressed_candidates = 0;   ///< candidates removed by NMS
+  std::uint64_t refined_axis_points = 0;     ///< axis points from a circle fit at dbh_height_m
+  std::uint64_t unsupported_candidates = 0;  ///< candidates seen in too few bands (not NMS'd)
 };
 
 class PayloadSegmenter {
@@ -124,6 +126,7 @@ class PayloadSegmenter {
   FixedVector<Point2f> slice_;                ///< the breast-height slice of one cluster
   std::size_t cluster_point_count_ = 0;
   FixedVector<CylinderCandidate> candidates_;
+  FixedVector<std::uint8_t> support_;  ///< per candidate: bit b set when band b agrees
   FixedVector<BandCylinder> kept_;
   FixedVector<float> kept_fitness_;
   FixedVector<SegmentedCluster> clusters_;

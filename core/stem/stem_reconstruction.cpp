@@ -104,9 +104,9 @@ StemReconstructor::StemReconstructor(const ReconstructionConfig& config,
       inliers_(capacity.max_slice_points),
       cluster_slices_(capacity.max_clusters),
       fits_(capacity.max_slices),
-      circles_(capacity.max_slices),
-      stem_(capacity.max_slices),
-      curve_(capacity.max_slices),
+      circles_(capacity.max_slices + 1),  // + the breast-height slice
+      stem_(capacity.max_slices + 1),
+      curve_(capacity.max_slices + 1),
       canopy_(capacity.max_canopy_points) {}
 
 void StemReconstructor::collect_slice(std::span<const std::span<const Point3f>> clusters,
@@ -240,6 +240,43 @@ StemReconstructor::SliceFit StemReconstructor::trimmed_bullock(const Circle& ini
   return fit;
 }
 
+bool StemReconstructor::fit_breast_height_slice(std::span<const std::span<const Point3f>> clusters,
+                                                double z_m, CircleFitter& fitter) {
+  const auto guide = stem_.centre_at(z_m);
+  if (!guide) return false;
+  // The nearest circle of the stack gives the radius the window is centred on.
+  const StemCircle* nearest = &circles_[0];
+  for (const StemCircle& c : circles_) {
+    if (std::abs(c.z_m - z_m) < std::abs(nearest->z_m - z_m)) nearest = &c;
+  }
+  const double gap_m = std::abs(nearest->z_m - z_m);
+  const auto steps = static_cast<std::uint32_t>(
+      std::max(1.0, std::ceil(gap_m / std::max(1e-3, config_.slice_spacing_m))));
+  CircleWindow window;
+  window.active = true;
+  window.previous = Circle{guide->x_m, guide->y_m, nearest->r_m};
+  window.max_centre_step_m = config_.max_centre_step_m * steps;
+  // Up or down from the nearest circle: either direction's radius change is admissible.
+  window.radius_low = std::pow(config_.radius_window_low, steps);
+  window.radius_high = 1.0 / window.radius_low;
+  collect_slice(clusters, z_m, window);
+  const SliceFit fit = fit_slice(window, fitter);
+  if (!fit.found) return false;
+  // The regular slice that overlaps breast height gives way to it (one circle per height).
+  const double half = 0.5 * config_.slice_thickness_m;
+  std::size_t write = 0;
+  for (std::size_t i = 0; i < circles_.size(); ++i) {
+    if (std::abs(circles_[i].z_m - z_m) < half) continue;
+    circles_[write++] = circles_[i];
+  }
+  circles_.truncate(write);
+  const StemCircle dbh_circle{fit.circle.cx_m, fit.circle.cy_m, z_m, fit.circle.r_m};
+  if (!circles_.try_push_back(dbh_circle)) return false;
+  std::sort(circles_.begin(), circles_.end(),
+            [](const StemCircle& a, const StemCircle& b) { return a.z_m < b.z_m; });
+  return true;
+}
+
 Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> clusters,
                                       const TerrainRef& terrain, CircleFitter& fitter) {
   traits_ = TreeTraits{};
@@ -363,13 +400,30 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     return fail(ErrorCode::kInternal, "stem: circles out of order");
   }
 
-  // Traits. Where the terrain is unknown under the stem axis, the height found under the tree's
-  // base stands in (a constant terrain).
+  // Where the terrain is unknown under the stem axis, the height found under the tree's base
+  // stands in (a constant terrain).
   TerrainRef used = terrain;
   auto base = stem_.base(used);
   if (!base) {
     used = TerrainRef{nullptr, z_ground};
     base = stem_.base(used);
+  }
+  // Breast height gets a slice of its own, centred exactly at dbh_height_m above the terrain
+  // under the axis: the regular slices are placed from the terrain under the tree's lowest
+  // points, which may differ by centimetres (a slope, the root flare), and the DBH must neither
+  // depend on interpolation between circles a metre apart nor be lost when the stack starts a
+  // hair above 1.3 m. The window is the stack's circle there (its axis extended below the
+  // stack, with the bottom circle's radius).
+  if (fit_breast_height_slice(clusters, base->terrain_z_m + config_.dbh_height_m, fitter)) {
+    traits_.dbh_from_own_slice = true;
+    if (!stem_.assign(circles_.span())) {
+      return fail(ErrorCode::kInternal, "stem: circles out of order");
+    }
+    base = stem_.base(used);
+    if (!base) {
+      used = TerrainRef{nullptr, z_ground};
+      base = stem_.base(used);
+    }
   }
   traits_.x_m = base->x_m;
   traits_.y_m = base->y_m;

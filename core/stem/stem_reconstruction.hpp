@@ -62,6 +62,8 @@ struct TreeTraits {
   std::uint32_t initial_slice = 0;         ///< index of the slice that won the NMS initialisation
   /// The grid was unknown under the tree; the nearest known node (within 3 m) stood in.
   bool terrain_from_nearest = false;
+  /// The DBH comes from a slice fitted exactly at dbh_height_m (else interpolated in the stack).
+  bool dbh_from_own_slice = false;
 };
 
 class StemReconstructor {
@@ -102,6 +104,10 @@ class StemReconstructor {
                      const CircleWindow& window);
   SliceFit fit_slice(const CircleWindow& window, CircleFitter& fitter);
   SliceFit trimmed_bullock(const Circle& initial);
+  /// Fits a slice centred at z_m inside the window of the stack's circle there and puts it into
+  /// circles_ (replacing a regular slice that overlaps it). False when no circle fits.
+  bool fit_breast_height_slice(std::span<const std::span<const Point3f>> clusters, double z_m,
+                               CircleFitter& fitter);
 
   ReconstructionConfig config_;
   double min_radius_m_;

@@ -118,15 +118,19 @@ void TreeManager::attach(std::uint32_t cluster, std::uint32_t tree_id) {
 
 void TreeManager::update_position(std::uint32_t tree_id) {
   TreeRecord& t = trees_[tree_id];
-  double x = 0, y = 0, z = 0;
+  double x = 0, y = 0, z = 0, r = 0;
   std::uint32_t n = 0;
   for (std::uint32_t c = t.first_cluster; c != kNoIndex; c = clusters_[c].next_in_tree) {
     x += clusters_[c].axis_map.x_m;
     y += clusters_[c].axis_map.y_m;
     z += clusters_[c].axis_map.z_m;
+    r += clusters_[c].radius_m;
     ++n;
   }
-  if (n > 0) t.position_map = {x / n, y / n, z / n};
+  if (n > 0) {
+    t.position_map = {x / n, y / n, z / n};
+    t.mean_radius_m = r / n;
+  }
 }
 
 Result<std::uint32_t> TreeManager::add_cluster(const ClusterInput& cluster,

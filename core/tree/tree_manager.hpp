@@ -39,7 +39,8 @@ struct ClusterInput {
 struct TreeRecord {
   std::uint32_t id = 0;
   bool alive = false;
-  Point3d position_map{};  ///< mean axis point of its clusters, map frame
+  Point3d position_map{};      ///< mean axis point of its clusters, map frame
+  double mean_radius_m = 0.0;  ///< mean of its clusters' segmentation radii
   std::uint32_t cluster_count = 0;
   std::uint32_t first_cluster = kNoIndex;  ///< head of its cluster list
   std::uint32_t last_cluster = kNoIndex;

@@ -68,8 +68,14 @@ void add_eval_command(CLI::App& app, CliState& state) {
   cmd->add_option("--min-dbh-m", options.min_dbh_m,
                   "True trees with at least this DBH count for recall (m)")
       ->capture_default_str();
-  cmd->callback(
-      [&state] { state.exit_status = run_eval(truth_dir, result_dir, out_prefix, options); });
+  static bool no_align = false;
+  cmd->add_flag("--no-align", no_align,
+                "Compare in the result's own map frame (by default it is first aligned to the "
+                "truth by the rigid XY motion of its matched trees)");
+  cmd->callback([&state] {
+    options.align_to_truth = !no_align;
+    state.exit_status = run_eval(truth_dir, result_dir, out_prefix, options);
+  });
 }
 
 }  // namespace

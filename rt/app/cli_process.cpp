@@ -24,10 +24,14 @@ struct ProcessArgs {
 };
 
 void print_summary(const Mission& mission, double seconds) {
-  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0;
+  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0, unlisted = 0;
   double dbh_sum = 0;
   for (const TreeRecord& t : mission.trees().trees()) {
     if (!t.alive) continue;
+    if (!mission.listed(t)) {
+      ++unlisted;
+      continue;
+    }
     ++alive;
     if (t.id < mission.results().size() && mission.results()[t.id].reconstructed) {
       ++reconstructed;
@@ -40,9 +44,9 @@ void print_summary(const Mission& mission, double seconds) {
   const MissionCounters& c = mission.counters();
   std::printf(
       "sylva process: %llu payloads, %llu clusters, %u trees (%u reconstructed, %u with DBH, mean "
-      "DBH %.3f m) in %.1f s\n",
+      "DBH %.3f m) in %.1f s; %u thinner stems below the caliper limit not listed\n",
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
-      alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds);
+      alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, unlisted);
   if (c.payloads_skipped_no_pose + c.payload_errors + c.clusters_rejected + c.voxel_dropped > 0) {
     std::printf(
         "  dropped: %llu payloads without pose, %llu payload errors, %llu clusters rejected, %llu "

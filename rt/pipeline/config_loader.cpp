@@ -337,6 +337,9 @@ const std::vector<Field>& schema() {
                      1e6, "cylinders scoring lower are rejected"));
     s.push_back(real("segmentation", "nms_radius_m", SYLVA_AT(method.segmentation.nms_radius_m),
                      0.01, 20.0, "non-maximum suppression radius in XY"));
+    s.push_back(integer("segmentation", "min_supporting_bands",
+                        SYLVA_AT(method.segmentation.min_supporting_bands), 1, 3,
+                        "bands whose candidates must agree on an axis (paper: 1)"));
     s.push_back(real("segmentation", "assignment_max_distance_m",
                      SYLVA_AT(method.segmentation.assignment_max_distance_m), 0.01, 50.0,
                      "points farther from every axis stay unassigned"));
@@ -380,6 +383,9 @@ const std::vector<Field>& schema() {
                         "stop climbing the stem after this many failed slices"));
     s.push_back(real("reconstruction", "dbh_height_m", SYLVA_AT(method.reconstruction.dbh_height_m),
                      0.1, 10.0, "breast height above terrain (1.3 m)"));
+    s.push_back(real("reconstruction", "min_listed_dbh_m",
+                     SYLVA_AT(method.reconstruction.min_listed_dbh_m), 0.0, 2.0,
+                     "trees with a smaller DBH estimate are not listed (caliper limit)"));
     s.push_back(choice<CircleFitterKind>("reconstruction", "fitter",
                                          SYLVA_AT(method.reconstruction.fitter),
                                          {{"rht", CircleFitterKind::kRht},

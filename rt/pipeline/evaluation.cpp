@@ -8,6 +8,8 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <numbers>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -278,9 +280,87 @@ Result<TreeSet> read_result(const std::string& dir) {
   return set;
 }
 
-Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& result,
+namespace {
+
+/// `set` with every XY position and stem-curve centre moved by `motion` (the terrain is sampled
+/// through the inverse motion instead, since a rotated grid is no grid).
+TreeSet moved(const TreeSet& set, const RigidXY& motion) {
+  TreeSet out = set;
+  for (ResultTree& t : out.result_trees) {
+    const PointXY p = motion.apply({t.x_m, t.y_m});
+    t.x_m = p.x_m;
+    t.y_m = p.y_m;
+  }
+  for (auto& [id, curve] : out.curves) {
+    for (CurveSample& s : curve) {
+      const PointXY p = motion.apply({s.x_m, s.y_m});
+      s.x_m = p.x_m;
+      s.y_m = p.y_m;
+    }
+  }
+  return out;
+}
+
+/// The rigid motion from the pairs of `m` (detection -> truth), with pairs farther than three
+/// median residuals after a first fit dropped (a wrong match must not tilt the plot).
+std::optional<RigidXY> alignment_from(const Matching& m, std::span<const PointXY> det,
+                                      std::span<const PointXY> truth, std::size_t& pairs) {
+  std::vector<PointXY> from, to;
+  for (std::size_t d = 0; d < det.size(); ++d) {
+    const long t = m.truth_of_detection[d];
+    if (t < 0) continue;
+    from.push_back(det[d]);
+    to.push_back(truth[static_cast<std::size_t>(t)]);
+  }
+  auto first = fit_rigid_xy(from, to);
+  if (!first) return std::nullopt;
+  std::vector<double> residual;
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    const PointXY p = first->apply(from[i]);
+    residual.push_back(std::hypot(p.x_m - to[i].x_m, p.y_m - to[i].y_m));
+  }
+  std::vector<double> sorted = residual;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                   sorted.end());
+  const double limit = std::max(0.05, 3.0 * sorted[sorted.size() / 2]);
+  std::vector<PointXY> from2, to2;
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    if (residual[i] > limit) continue;
+    from2.push_back(from[i]);
+    to2.push_back(to[i]);
+  }
+  auto second = fit_rigid_xy(from2, to2);
+  pairs = second ? from2.size() : from.size();
+  return second ? *second : *first;
+}
+
+}  // namespace
+
+Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned,
                                   const EvaluationOptions& options) {
+  // Alignment first: match in the result's own frame, fit the rigid motion, move the result.
+  std::optional<RigidXY> motion;
+  std::size_t alignment_pairs = 0;
+  ErrorStats unaligned_distance{};
+  if (options.align_to_truth) {
+    std::vector<PointXY> det, tru;
+    for (const ResultTree& d : unaligned.result_trees) det.push_back({d.x_m, d.y_m});
+    for (const TruthTree& t : truth.truth_trees) tru.push_back({t.x_m, t.y_m});
+    const Matching first = match_nearest_pairs(det, tru, options.match_radius_m);
+    std::vector<double> dist;
+    for (const double d : first.distance_m) {
+      if (std::isfinite(d)) dist.push_back(d);
+    }
+    unaligned_distance = error_stats(dist);
+    motion = alignment_from(first, det, tru, alignment_pairs);
+  }
+  const TreeSet result = motion ? moved(unaligned, *motion) : unaligned;
+
   EvaluationReport rep;
+  rep.aligned = motion.has_value();
+  rep.alignment = motion.value_or(RigidXY{});
+  rep.alignment_pairs = alignment_pairs;
+  rep.match_distance_unaligned_m = unaligned_distance;
   rep.options = options;
   rep.true_trees = truth.truth_trees.size();
   rep.detections = result.result_trees.size();
@@ -400,8 +480,12 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& result,
                                          std::to_string(result.terrain_lines[bad]) + ": " +
                                          grid.error().message);
     }
+    // Truth node -> result frame: the inverse of the alignment.
+    const RigidXY& a = rep.alignment;
+    const double ca = std::cos(a.yaw_rad), sa = std::sin(a.yaw_rad);
     for (const GridNode& n : truth.terrain) {
-      auto z = grid->sample(n.x_m, n.y_m);
+      const double ux = n.x_m - a.dx_m, uy = n.y_m - a.dy_m;
+      auto z = grid->sample(ca * ux + sa * uy, -sa * ux + ca * uy);
       if (z) terrain.push_back(*z - n.z_m);
     }
   }
@@ -467,6 +551,11 @@ std::string to_json(const EvaluationReport& r) {
     << "  \"recall\": " << jnum(r.recall) << ",\n"
     << "  \"precision\": " << jnum(r.precision) << ",\n"
     << "  \"match_distance_m\": " << jstats(r.match_distance_m) << ",\n"
+    << "  \"alignment\": {\"applied\": " << (r.aligned ? "true" : "false")
+    << ", \"yaw_deg\": " << jnum(r.alignment.yaw_rad * 180.0 / std::numbers::pi)
+    << ", \"dx_m\": " << jnum(r.alignment.dx_m) << ", \"dy_m\": " << jnum(r.alignment.dy_m)
+    << ", \"pairs\": " << r.alignment_pairs
+    << ", \"match_distance_unaligned_m\": " << jstats(r.match_distance_unaligned_m) << "},\n"
     << "  \"dbh\": " << jdbh(r.dbh) << ",\n"
     << "  \"dbh_matched_without_result_dbh\": " << r.matched_without_dbh << ",\n"
     << "  \"dbh_by_species\": {";
@@ -541,7 +630,14 @@ std::string to_markdown(const EvaluationReport& r) {
     << r.reconstructed << " | " << r.tp << " | " << r.fn << " | " << r.fp << " | "
     << r.matched_small << " | " << fnum(r.recall, 3) << " | " << fnum(r.precision, 3) << " |\n\n"
     << "Mean XY distance of matched pairs: " << cm(r.match_distance_m.bias)
-    << " cm (n = " << r.match_distance_m.n << ").\n\n"
+    << " cm (n = " << r.match_distance_m.n << ")"
+    << (r.aligned ? " after aligning the result to the truth (" : ".\n\n")
+    << (r.aligned
+            ? "yaw " + fnum(r.alignment.yaw_rad * 180.0 / std::numbers::pi, 3) + " deg, shift (" +
+                  fnum(r.alignment.dx_m, 3) + ", " + fnum(r.alignment.dy_m, 3) + ") m from " +
+                  std::to_string(r.alignment_pairs) + " pairs; " +
+                  cm(r.match_distance_unaligned_m.bias) + " cm before).\n\n"
+            : "")
     << "## DBH (result - truth)\n\n"
     << "| species | n | RMSE cm | bias cm | std cm | RMSE % | bias % | std % |\n"
     << "|---|---|---|---|---|---|---|---|\n";

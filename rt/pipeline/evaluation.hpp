@@ -58,6 +58,11 @@ Result<TreeSet> read_result(const std::string& dir);
 struct EvaluationOptions {
   double match_radius_m = 1.0;  ///< XY radius for a detection to match a true tree
   double min_dbh_m = 0.10;      ///< true trees at least this thick count for recall
+  /// Align the result's map frame to the truth's by the rigid XY motion (yaw + shift) that best
+  /// maps matched trees onto their truths, then match again. A SLAM map is consistent in itself
+  /// but not registered to the world (the paper registers its MLS and TLS clouds, Sec. IV-A);
+  /// without this, the absolute drift the pose graph leaves adds to every centre error.
+  bool align_to_truth = true;
 };
 
 /// Error statistics in metres and relative to the truth (percent).
@@ -86,7 +91,11 @@ struct EvaluationReport {
   std::size_t matched_small = 0;  ///< detections matched to a true tree below min_dbh_m
   double recall = 0.0;
   double precision = 0.0;
-  ErrorStats match_distance_m;  ///< XY distance of every matched pair
+  ErrorStats match_distance_m;  ///< XY distance of every matched pair (after the alignment)
+  bool aligned = false;         ///< the alignment was estimated and applied
+  RigidXY alignment{};          ///< result map frame -> truth frame
+  std::size_t alignment_pairs = 0;
+  ErrorStats match_distance_unaligned_m;  ///< the same before the alignment
   // DBH over matched pairs with a result DBH.
   DbhStats dbh;
   std::size_t matched_without_dbh = 0;

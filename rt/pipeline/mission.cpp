@@ -264,6 +264,15 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
     input.axis_point_sensor = c.axis_point_sensor;
     input.radius_m = c.radius_m;
     input.fitness = c.fitness;
+    if (std::getenv("SYLVA_DUMP_CLUSTERS") != nullptr) {  // DEBUG-HACK
+      const Eigen::Vector3d v = to_isometry(map_from_sensor) *
+                                Eigen::Vector3d(c.axis_point_sensor.x_m, c.axis_point_sensor.y_m,
+                                                c.axis_point_sensor.z_m);
+      const Point3d a{v.x(), v.y(), v.z()};
+      std::fprintf(stderr, "CL %lld %.3f %.3f %.3f r=%.4f fit=%.3f n=%u\n",
+                   static_cast<long long>(stamp_ns), a.x_m, a.y_m, a.z_m, c.radius_m, c.fitness,
+                   c.point_count);
+    }
     if (auto r = tree_manager_.add_cluster(input, poses_); r) {
       ++counters_.clusters;
     } else {
@@ -337,6 +346,15 @@ void Mission::finish() {
   reconstruct_ready(options_.reconstruct_all_at_end);
 }
 
+bool Mission::listed(const TreeRecord& tree) const {
+  double estimate_m = 2.0 * tree.mean_radius_m;
+  if (tree.id < results_.size() && results_[tree.id].reconstructed &&
+      results_[tree.id].traits.has_dbh) {
+    estimate_m = std::max(estimate_m, results_[tree.id].traits.dbh_m);
+  }
+  return estimate_m >= config_.method.reconstruction.min_listed_dbh_m;
+}
+
 Status Mission::write_outputs(const std::string& directory) const {
   std::error_code ec;
   std::filesystem::create_directories(directory, ec);
@@ -348,7 +366,7 @@ Status Mission::write_outputs(const std::string& directory) const {
   std::ostringstream curve;
   curve << "tree_id,h_m,x_m,y_m,diameter_m\n";
   for (const TreeRecord& t : tree_manager_.trees()) {
-    if (!t.alive) continue;
+    if (!t.alive || !listed(t)) continue;
     const TreeResult* r = t.id < results_.size() ? &results_[t.id] : nullptr;
     const bool ok = r != nullptr && r->reconstructed;
     const TreeTraits& tr = ok ? r->traits : TreeTraits{};
@@ -368,6 +386,19 @@ Status Mission::write_outputs(const std::string& directory) const {
         curve << t.id << ',' << fmt(row.h_m, 3) << ',' << fmt(row.x_m + o.x_m) << ','
               << fmt(row.y_m + o.y_m) << ',' << fmt(row.diameter_m) << '\n';
       }
+    }
+  }
+  if (std::getenv("SYLVA_DUMP_CLUSTERS") != nullptr) {  // DEBUG-HACK
+    std::ofstream dump(directory + "/clusters.xyz");
+    FixedVector<Point3d> pts;
+    pts.allocate(2'000'000);
+    for (const TreeRecord& t : tree_manager_.trees()) {
+      if (!t.alive) continue;
+      tree_manager_.for_each_cluster(t.id, [&](std::uint32_t c, StampNs, std::uint32_t) {
+        if (!tree_manager_.cluster_points_map(c, poses_, pts)) return;
+        for (const Point3d& p : pts)
+          dump << p.x_m << ' ' << p.y_m << ' ' << p.z_m << ' ' << t.id << ' ' << c << '\n';
+      });
     }
   }
   std::ostringstream terrain;

@@ -97,6 +97,9 @@ class Mission {
   [[nodiscard]] const AccumulatorStats& accumulator_stats() const { return accumulator_.stats(); }
   /// Warnings for the operator (held/skipped payloads, errors), oldest first.
   [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
+  /// Whether the tree goes into the tree list: its DBH estimate (the larger of the reconstructed
+  /// DBH and twice its mean segmentation radius) reaches reconstruction.min_listed_dbh_m.
+  [[nodiscard]] bool listed(const TreeRecord& tree) const;
   /// Coverage of a tree under the current poses (for exports).
   [[nodiscard]] Coverage coverage(std::uint32_t tree_id) {
     return tree_manager_.coverage(tree_id, poses_);
