@@ -27,6 +27,15 @@ constexpr std::uint32_t kMinSlicePoints = 5;
 constexpr std::uint32_t kInitialCandidates = 3;
 /// Points within this share of the radius of the circle count towards a slice's score.
 constexpr double kScoreBandFraction = 0.1;
+/// The trimmed least-squares circle may move this far from the robust fitter's (at least
+/// kMaxRefineDrift_m, else this share of the radius); beyond, the robust circle stands.
+constexpr double kMaxRefineDrift_m = 0.02;
+constexpr double kMaxRefineDriftFraction = 0.15;
+/// The window of the initial slices around a prior: its centre within this reach (or one prior
+/// radius when larger), its radius within these factors of the prior's.
+constexpr double kPriorMinReach_m = 0.2;
+constexpr double kPriorRadiusLow = 0.5;
+constexpr double kPriorRadiusHigh = 2.0;
 /// Slack of the gate around the window (noise, bark), at least kMinBand_m.
 constexpr double kGateSlackFraction = 0.1;
 
@@ -227,6 +236,15 @@ StemReconstructor::SliceFit StemReconstructor::trimmed_bullock(const Circle& ini
     if (moved < 1e-7 && inliers_.size() == previous_inliers) break;
     previous_inliers = inliers_.size();
   }
+  // The robust fitter's circle is trusted over the least-squares refinement where they disagree:
+  // a partial arc (one side of a stem, or two payloads' walls a few centimetres apart) lets the
+  // trimmed fit walk away along the arc's normal, shrinking or growing the circle as it goes.
+  const double drift_m = std::hypot(circle.cx_m - initial.cx_m, circle.cy_m - initial.cy_m);
+  if (drift_m > std::max(kMaxRefineDrift_m, kMaxRefineDriftFraction * initial.r_m) ||
+      std::abs(circle.r_m - initial.r_m) > kMaxRefineDriftFraction * initial.r_m + kMinBand_m) {
+    circle = initial;
+    ++refinements_rejected_;
+  }
   fit.found = true;
   fit.circle = circle;
   const double score_band = std::max(kMinBand_m, kScoreBandFraction * circle.r_m);
@@ -278,6 +296,16 @@ bool StemReconstructor::fit_breast_height_slice(std::span<const std::span<const 
 }
 
 Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> clusters,
+                                      const TerrainRef& terrain, CircleFitter& fitter,
+                                      const Circle& prior) {
+  prior_ = prior;
+  has_prior_ = prior.r_m > 0.0;
+  Status s = reconstruct(clusters, terrain, fitter);
+  has_prior_ = false;
+  return s;
+}
+
+Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> clusters,
                                       const TerrainRef& terrain, CircleFitter& fitter) {
   traits_ = TreeTraits{};
   stem_.clear();
@@ -286,6 +314,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   fits_.clear();
   canopy_.clear();
   slice_points_dropped_ = 0;
+  refinements_rejected_ = 0;
   if (clusters.empty()) return fail(ErrorCode::kInvalidArgument, "stem: a tree without clusters");
   if (clusters.size() > capacity_.max_clusters) {
     return fail(ErrorCode::kCapacity, "stem: " + std::to_string(clusters.size()) +
@@ -340,10 +369,18 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   std::uint32_t candidates = 0, misses = 0;
   std::size_t anchor = slice_count;
   std::size_t k = 0;
-  const CircleWindow none{};
+  CircleWindow initial_window{};
+  if (has_prior_) {
+    // Generous: the prior is one payload's axis extrapolation at a time, averaged.
+    initial_window.active = true;
+    initial_window.previous = prior_;
+    initial_window.max_centre_step_m = std::max(kPriorMinReach_m, prior_.r_m);
+    initial_window.radius_low = kPriorRadiusLow;
+    initial_window.radius_high = kPriorRadiusHigh;
+  }
   for (; k < slice_count && candidates < kInitialCandidates; ++k) {
-    collect_slice(clusters, slice_z(k), none);
-    fits_[k] = fit_slice(none, fitter);
+    collect_slice(clusters, slice_z(k), initial_window);
+    fits_[k] = fit_slice(initial_window, fitter);
     highest_tried = k;
     if (!fits_[k].found) {
       if (++misses >= static_cast<std::uint32_t>(config_.max_slice_failures)) break;
@@ -442,6 +479,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
       static_cast<double>(circles_.size()) / static_cast<double>(traits_.slices_attempted);
   traits_.residual_rms_m = inlier_total > 0.0 ? std::sqrt(sum_sq / inlier_total) : 0.0;
   traits_.initial_slice = static_cast<std::uint32_t>(anchor);
+  traits_.refinements_rejected = refinements_rejected_;
   for (const StemCircle& c : circles_) {
     (void)curve_.try_push_back(StemCurveRow{c.z_m - base->terrain_z_m, c.x_m, c.y_m, 2.0 * c.r_m});
   }

@@ -12,7 +12,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
+#include <string>
 
 #include "core/algo/circle_fit.hpp"
 #include "core/base/fixed_vector.hpp"
@@ -64,6 +66,8 @@ struct TreeTraits {
   bool terrain_from_nearest = false;
   /// The DBH comes from a slice fitted exactly at dbh_height_m (else interpolated in the stack).
   bool dbh_from_own_slice = false;
+  /// Slice fits where the least-squares refinement left the robust circle and was undone.
+  std::uint32_t refinements_rejected = 0;
 };
 
 class StemReconstructor {
@@ -78,6 +82,12 @@ class StemReconstructor {
   /// tree. On success stem(), curve() and traits() hold the result until the next call.
   Status reconstruct(std::span<const std::span<const Point3f>> clusters, const TerrainRef& terrain,
                      CircleFitter& fitter);
+  /// The same with a prior on where the stem is: the segmentation's axis point and radius (a
+  /// Tree Manager tree's mean). The initial slices then look for the stem only near it, so a
+  /// cluster's other points (Voronoi assignment reaches metres from the axis: logs, saplings,
+  /// neighbours' branches) cannot capture the initialisation.
+  Status reconstruct(std::span<const std::span<const Point3f>> clusters, const TerrainRef& terrain,
+                     CircleFitter& fitter, const Circle& prior);
 
   [[nodiscard]] const FrustumStem& stem() const { return stem_; }
   [[nodiscard]] std::span<const StemCurveRow> curve() const { return curve_.span(); }
@@ -124,6 +134,9 @@ class StemReconstructor {
   CanopyHull canopy_;
   TreeTraits traits_{};
   std::uint32_t slice_points_dropped_ = 0;
+  std::uint32_t refinements_rejected_ = 0;
+  Circle prior_{};
+  bool has_prior_ = false;
 };
 
 }  // namespace sylva
