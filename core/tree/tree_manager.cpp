@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 
@@ -10,6 +11,13 @@
 
 namespace sylva {
 namespace {
+
+/// How close two stem axes must be to be one stem: the configured distance, or, for thick stems,
+/// the sum of their radii (two stems cannot overlap, so overlapping circles are one stem seen
+/// twice with axis points a few centimetres off).
+double reach(double configured_m, double radius_a_m, double radius_b_m) {
+  return std::max(configured_m, radius_a_m + radius_b_m);
+}
 
 Point3d transform(const Eigen::Isometry3d& t, const Point3f& p) {
   const Eigen::Vector3d q = t * Eigen::Vector3d(p.x_m, p.y_m, p.z_m);
@@ -80,13 +88,14 @@ std::uint32_t TreeManager::alive_tree_count() const {
 }
 
 std::optional<std::uint32_t> TreeManager::nearest_tree(const Point3d& p, double radius_m,
+                                                       double probe_radius_m,
                                                        std::uint32_t exclude) const {
   std::optional<std::uint32_t> best;
-  double best_d = radius_m;
+  double best_d = std::numeric_limits<double>::infinity();
   for (const TreeRecord& t : trees_) {
     if (!t.alive || t.id == exclude) continue;
     const double d = distance_xy(t.position_map, p);
-    if (d <= best_d) {
+    if (d <= reach(radius_m, probe_radius_m, t.mean_radius_m) && d < best_d) {
       best_d = d;
       best = t.id;
     }
@@ -182,7 +191,8 @@ Result<std::uint32_t> TreeManager::add_cluster(const ClusterInput& cluster,
   (void)clusters_.try_push_back(stored);
 
   const auto tree_id =
-      nearest_tree(stored.axis_map, config_.association_radius_m, kNoIndex).value_or(kNoIndex);
+      nearest_tree(stored.axis_map, config_.association_radius_m, stored.radius_m, kNoIndex)
+          .value_or(kNoIndex);
   const std::uint32_t id = tree_id == kNoIndex ? new_tree() : tree_id;
   attach(index, id);
   trees_[id].reconstructed = false;
@@ -223,11 +233,12 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses) {
   bool lists_changed = false;
   for (std::uint32_t i = 0; i < clusters_.size(); ++i) {
     StoredCluster& c = clusters_[i];
-    if (distance_xy(c.axis_map, trees_[c.tree_id].position_map) <= config_.association_radius_m) {
+    if (distance_xy(c.axis_map, trees_[c.tree_id].position_map) <=
+        reach(config_.association_radius_m, c.radius_m, trees_[c.tree_id].mean_radius_m)) {
       continue;
     }
     const std::uint32_t old_tree = c.tree_id;
-    const auto other = nearest_tree(c.axis_map, config_.association_radius_m, old_tree);
+    const auto other = nearest_tree(c.axis_map, config_.association_radius_m, c.radius_m, old_tree);
     if (!other && trees_.full()) continue;
     c.tree_id = other ? *other : new_tree();
     if (c.tree_id < tree_count) moved[c.tree_id] = 1;
@@ -247,7 +258,8 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses) {
     if (!trees_[i].alive) continue;
     for (std::uint32_t j = i + 1; j < trees_.size(); ++j) {
       if (!trees_[j].alive) continue;
-      if (distance_xy(trees_[i].position_map, trees_[j].position_map) > config_.merge_distance_m) {
+      if (distance_xy(trees_[i].position_map, trees_[j].position_map) >
+          reach(config_.merge_distance_m, trees_[i].mean_radius_m, trees_[j].mean_radius_m)) {
         continue;
       }
       for (StoredCluster& c : clusters_) {

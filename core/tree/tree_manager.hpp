@@ -142,8 +142,10 @@ class TreeManager {
     std::uint32_t sample_count = 0;
   };
 
+  /// The nearest alive tree (not `exclude`) within reach of p: radius_m, or the probe's radius
+  /// plus the tree's mean radius when larger.
   std::optional<std::uint32_t> nearest_tree(const Point3d& p, double radius_m,
-                                            std::uint32_t exclude) const;
+                                            double probe_radius_m, std::uint32_t exclude) const;
   std::uint32_t new_tree();
   void attach(std::uint32_t cluster, std::uint32_t tree_id);
   void rebuild_lists();
