@@ -21,6 +21,7 @@ struct ProcessArgs {
   std::string config;
   bool no_realign = false;
   bool reconstruct_all = false;
+  bool covered_only = false;
 };
 
 void print_summary(const Mission& mission, double seconds) {
@@ -86,8 +87,8 @@ int run_process(const ProcessArgs& args) {
   }
   MissionOptions options;
   options.realign_on_pose_graph = !args.no_realign;
-  options.reconstruct_all_at_end =
-      args.reconstruct_all || (!args.cloud.empty() && args.trajectory.empty());
+  options.reconstruct_all_at_end = args.reconstruct_all || !args.covered_only ||
+                                   (!args.cloud.empty() && args.trajectory.empty());
   Mission mission;
   if (auto s = mission.configure(*config, options); !s) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
@@ -163,7 +164,12 @@ void add_process_command(CLI::App& app, CliState& state) {
       "--no-realign", args.no_realign,
       "ignore pose-graph updates in the Tree Manager (the paper's loop-closure ablation)");
   cmd->add_flag("--reconstruct-all", args.reconstruct_all,
-                "at the end, reconstruct every tree even without the coverage criteria");
+                "at the end, reconstruct every tree even without the coverage criteria (the "
+                "default; kept for scripts)");
+  cmd->add_flag("--covered-only", args.covered_only,
+                "reconstruct only trees that met the coverage criteria during the walk (the "
+                "paper's behaviour); by default the rest are reconstructed at the end too, with "
+                "their coverage angle in trees.csv");
   cmd->callback([&state] { state.exit_status = run_process(args); });
 }
 

@@ -264,15 +264,6 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
     input.axis_point_sensor = c.axis_point_sensor;
     input.radius_m = c.radius_m;
     input.fitness = c.fitness;
-    if (std::getenv("SYLVA_DUMP_CLUSTERS") != nullptr) {  // DEBUG-HACK
-      const Eigen::Vector3d v = to_isometry(map_from_sensor) *
-                                Eigen::Vector3d(c.axis_point_sensor.x_m, c.axis_point_sensor.y_m,
-                                                c.axis_point_sensor.z_m);
-      const Point3d a{v.x(), v.y(), v.z()};
-      std::fprintf(stderr, "CL %lld %.3f %.3f %.3f r=%.4f fit=%.3f n=%u\n",
-                   static_cast<long long>(stamp_ns), a.x_m, a.y_m, a.z_m, c.radius_m, c.fitness,
-                   c.point_count);
-    }
     if (auto r = tree_manager_.add_cluster(input, poses_); r) {
       ++counters_.clusters;
     } else {
@@ -321,7 +312,11 @@ bool Mission::reconstruct_tree(std::uint32_t tree_id) {
   for (const auto& c : tree_clusters_) spans.emplace_back(c);
   fitter_->reseed(config_.method.rht.seed * 1'000'003ULL + tree_id);
   TerrainRef terrain{&terrain_.grid(), 0.0};
-  const Status status = reconstructor_->reconstruct(spans, terrain, *fitter_);
+  const TreeRecord* record = tree_manager_.tree(tree_id);
+  const Circle prior = record != nullptr ? Circle{record->position_map.x_m,
+                                                  record->position_map.y_m, record->mean_radius_m}
+                                         : Circle{};
+  const Status status = reconstructor_->reconstruct(spans, terrain, *fitter_, prior);
   tree_manager_.mark_reconstructed(tree_id, poses_.version());
   if (results_.size() <= tree_id) results_.resize(tree_id + 1);
   TreeResult& result = results_[tree_id];
@@ -343,6 +338,9 @@ void Mission::finish() {
   // The last partial payload carries data too: process it rather than lose it.
   if (accumulator_.stats().scans > 0) complete_payload();
   retry_held_payloads(true);
+  // A last merge pass: duplicates appear between pose-graph updates too (a cluster whose axis
+  // point fell just outside its tree's reach).
+  if (options_.realign_on_pose_graph) tree_manager_.realign(poses_);
   reconstruct_ready(options_.reconstruct_all_at_end);
 }
 
@@ -386,19 +384,6 @@ Status Mission::write_outputs(const std::string& directory) const {
         curve << t.id << ',' << fmt(row.h_m, 3) << ',' << fmt(row.x_m + o.x_m) << ','
               << fmt(row.y_m + o.y_m) << ',' << fmt(row.diameter_m) << '\n';
       }
-    }
-  }
-  if (std::getenv("SYLVA_DUMP_CLUSTERS") != nullptr) {  // DEBUG-HACK
-    std::ofstream dump(directory + "/clusters.xyz");
-    FixedVector<Point3d> pts;
-    pts.allocate(2'000'000);
-    for (const TreeRecord& t : tree_manager_.trees()) {
-      if (!t.alive) continue;
-      tree_manager_.for_each_cluster(t.id, [&](std::uint32_t c, StampNs, std::uint32_t) {
-        if (!tree_manager_.cluster_points_map(c, poses_, pts)) return;
-        for (const Point3d& p : pts)
-          dump << p.x_m << ' ' << p.y_m << ' ' << p.z_m << ' ' << t.id << ' ' << c << '\n';
-      });
     }
   }
   std::ostringstream terrain;
