@@ -69,11 +69,16 @@ void add_eval_command(CLI::App& app, CliState& state) {
                   "True trees with at least this DBH count for recall (m)")
       ->capture_default_str();
   static bool no_align = false;
+  static bool whole_map = false;
+  cmd->add_flag("--whole-map", whole_map,
+                "Count detections beyond the plot too (by default only those inside the truth "
+                "terrain's extent count)");
   cmd->add_flag("--no-align", no_align,
                 "Compare in the result's own map frame (by default it is first aligned to the "
                 "truth by the rigid XY motion of its matched trees)");
   cmd->callback([&state] {
     options.align_to_truth = !no_align;
+    options.restrict_to_plot = !whole_map;
     state.exit_status = run_eval(truth_dir, result_dir, out_prefix, options);
   });
 }

@@ -354,12 +354,32 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
     unaligned_distance = error_stats(dist);
     motion = alignment_from(first, det, tru, alignment_pairs);
   }
-  const TreeSet result = motion ? moved(unaligned, *motion) : unaligned;
+  TreeSet result = motion ? moved(unaligned, *motion) : unaligned;
+  std::size_t outside_plot = 0;
+  if (options.restrict_to_plot && truth.has_terrain && !truth.terrain.empty()) {
+    double x0 = truth.terrain[0].x_m, x1 = x0, y0 = truth.terrain[0].y_m, y1 = y0;
+    for (const GridNode& n : truth.terrain) {
+      x0 = std::min(x0, n.x_m);
+      x1 = std::max(x1, n.x_m);
+      y0 = std::min(y0, n.y_m);
+      y1 = std::max(y1, n.y_m);
+    }
+    std::vector<ResultTree> inside;
+    for (const ResultTree& t : result.result_trees) {
+      if (t.x_m >= x0 && t.x_m <= x1 && t.y_m >= y0 && t.y_m <= y1) {
+        inside.push_back(t);
+      } else {
+        ++outside_plot;
+      }
+    }
+    result.result_trees = std::move(inside);
+  }
 
   EvaluationReport rep;
   rep.aligned = motion.has_value();
   rep.alignment = motion.value_or(RigidXY{});
   rep.alignment_pairs = alignment_pairs;
+  rep.outside_plot = outside_plot;
   rep.match_distance_unaligned_m = unaligned_distance;
   rep.options = options;
   rep.true_trees = truth.truth_trees.size();
@@ -551,6 +571,7 @@ std::string to_json(const EvaluationReport& r) {
     << "  \"recall\": " << jnum(r.recall) << ",\n"
     << "  \"precision\": " << jnum(r.precision) << ",\n"
     << "  \"match_distance_m\": " << jstats(r.match_distance_m) << ",\n"
+    << "  \"outside_plot\": " << r.outside_plot << ",\n"
     << "  \"alignment\": {\"applied\": " << (r.aligned ? "true" : "false")
     << ", \"yaw_deg\": " << jnum(r.alignment.yaw_rad * 180.0 / std::numbers::pi)
     << ", \"dx_m\": " << jnum(r.alignment.dx_m) << ", \"dy_m\": " << jnum(r.alignment.dy_m)
@@ -629,6 +650,10 @@ std::string to_markdown(const EvaluationReport& r) {
     << "| " << r.true_trees << " | " << r.true_trees_eval << " | " << r.detections << " | "
     << r.reconstructed << " | " << r.tp << " | " << r.fn << " | " << r.fp << " | "
     << r.matched_small << " | " << fnum(r.recall, 3) << " | " << fnum(r.precision, 3) << " |\n\n"
+    << (r.outside_plot > 0
+            ? "Detections outside the plot (the truth terrain's extent), not counted: " +
+                  std::to_string(r.outside_plot) + ".\n\n"
+            : std::string())
     << "Mean XY distance of matched pairs: " << cm(r.match_distance_m.bias)
     << " cm (n = " << r.match_distance_m.n << ")"
     << (r.aligned ? " after aligning the result to the truth (" : ".\n\n")
@@ -701,7 +726,9 @@ std::string to_table(const EvaluationReport& r) {
   std::ostringstream o;
   o << "metric                 value\n"
     << "true trees (>= min)    " << r.true_trees << " (" << r.true_trees_eval << ")\n"
-    << "detections (recon.)    " << r.detections << " (" << r.reconstructed << ")\n"
+    << "detections (recon.)    " << r.detections << " (" << r.reconstructed << ")"
+    << (r.outside_plot > 0 ? ", " + std::to_string(r.outside_plot) + " outside the plot" : "")
+    << "\n"
     << "TP / FN / FP           " << r.tp << " / " << r.fn << " / " << r.fp
     << " (matched to small: " << r.matched_small << ")\n"
     << "recall / precision     " << fnum(r.recall, 3) << " / " << fnum(r.precision, 3) << "\n"

@@ -63,6 +63,10 @@ struct EvaluationOptions {
   /// but not registered to the world (the paper registers its MLS and TLS clouds, Sec. IV-A);
   /// without this, the absolute drift the pose graph leaves adds to every centre error.
   bool align_to_truth = true;
+  /// Count only detections inside the plot: the bounding box of the truth's terrain (dtm.csv),
+  /// which is the plot the truth lists every tree of. The world beyond it has understorey but no
+  /// listed trees, so a detection there is neither right nor wrong (counted apart).
+  bool restrict_to_plot = true;
 };
 
 /// Error statistics in metres and relative to the truth (percent).
@@ -91,9 +95,10 @@ struct EvaluationReport {
   std::size_t matched_small = 0;  ///< detections matched to a true tree below min_dbh_m
   double recall = 0.0;
   double precision = 0.0;
-  ErrorStats match_distance_m;  ///< XY distance of every matched pair (after the alignment)
-  bool aligned = false;         ///< the alignment was estimated and applied
-  RigidXY alignment{};          ///< result map frame -> truth frame
+  ErrorStats match_distance_m;   ///< XY distance of every matched pair (after the alignment)
+  std::size_t outside_plot = 0;  ///< detections beyond the plot, not counted (restrict_to_plot)
+  bool aligned = false;          ///< the alignment was estimated and applied
+  RigidXY alignment{};           ///< result map frame -> truth frame
   std::size_t alignment_pairs = 0;
   ErrorStats match_distance_unaligned_m;  ///< the same before the alignment
   // DBH over matched pairs with a result DBH.

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <vector>
 
 #include "core/eval/eval_metrics.hpp"
 
@@ -152,6 +154,38 @@ TEST(GridSampler, OffGridNodeIsAnError) {
   ASSERT_FALSE(g.ok());
   EXPECT_EQ(bad, 3U);
   EXPECT_NE(g.error().message.find("not on the regular grid"), std::string::npos);
+}
+
+TEST(RigidXY, RecoversAKnownMotionFromNoisyPairs) {
+  std::mt19937_64 rng(20261213);
+  std::printf("seed 20261213\n");
+  std::uniform_real_distribution<double> coord(0.0, 100.0);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const RigidXY truth{0.02, 1.5, -0.7};  // 1.15 deg, a SLAM map's typical offset
+  std::vector<PointXY> from, to;
+  for (int i = 0; i < 200; ++i) {
+    const PointXY p{coord(rng), coord(rng)};
+    const PointXY q = truth.apply(p);
+    from.push_back(p);
+    to.push_back({q.x_m + noise(rng), q.y_m + noise(rng)});
+  }
+  auto fit = fit_rigid_xy(from, to);
+  ASSERT_TRUE(fit.ok());
+  EXPECT_NEAR(fit->yaw_rad, truth.yaw_rad, 2e-4);
+  EXPECT_NEAR(fit->dx_m, truth.dx_m, 5e-3);
+  EXPECT_NEAR(fit->dy_m, truth.dy_m, 5e-3);
+}
+
+TEST(RigidXY, NeedsTwoIndexAlignedPairs) {
+  const std::vector<PointXY> one{{0.0, 0.0}};
+  const std::vector<PointXY> two{{0.0, 0.0}, {1.0, 0.0}};
+  EXPECT_FALSE(fit_rigid_xy(one, one).ok());
+  EXPECT_FALSE(fit_rigid_xy(two, one).ok());
+  auto shift = fit_rigid_xy(two, std::vector<PointXY>{{1.0, 2.0}, {2.0, 2.0}});
+  ASSERT_TRUE(shift.ok());
+  EXPECT_NEAR(shift->yaw_rad, 0.0, 1e-12);
+  EXPECT_NEAR(shift->dx_m, 1.0, 1e-12);
+  EXPECT_NEAR(shift->dy_m, 2.0, 1e-12);
 }
 
 }  // namespace

@@ -37,6 +37,15 @@ void write(const fs::path& path, const std::string& text) {
   out << text;
 }
 
+/// The fixtures' figures are known in their own frame and over every tree: no alignment, no plot
+/// restriction (the CLI tests and RigidXY tests cover both).
+EvaluationOptions plain() {
+  EvaluationOptions o;
+  o.align_to_truth = false;
+  o.restrict_to_plot = false;
+  return o;
+}
+
 class EvaluationTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -124,7 +133,7 @@ class EvaluationTest : public ::testing::Test {
     write(root_ / "result/terrain.csv", terrain.str());
   }
 
-  EvaluationReport run(const EvaluationOptions& options = {}) {
+  EvaluationReport run(const EvaluationOptions& options = plain()) {
     auto truth = read_truth((root_ / "truth").string());
     EXPECT_TRUE(truth.ok()) << truth.error().describe();
     auto result = read_result((root_ / "result").string());
@@ -216,7 +225,10 @@ TEST_F(EvaluationTest, TwoDetectionsNearOneTreeOnlyOneMatched) {
 
 TEST_F(EvaluationTest, MinDbhOptionCountsSmallTrees) {
   write_result({});
-  const EvaluationReport r = run({.match_radius_m = 1.0, .min_dbh_m = 0.05});
+  const EvaluationReport r = run({.match_radius_m = 1.0,
+                                  .min_dbh_m = 0.05,
+                                  .align_to_truth = false,
+                                  .restrict_to_plot = false});
   EXPECT_EQ(r.true_trees_eval, 4U);
   EXPECT_EQ(r.tp, 4U);
   EXPECT_EQ(r.matched_small, 0U);
@@ -379,7 +391,7 @@ TEST_F(MalformedTest, OffGridTerrainNamesTheLine) {
   auto truth = read_truth((root_ / "truth").string());
   auto result = read_result((root_ / "result").string());
   ASSERT_TRUE(truth.ok() && result.ok());
-  auto r = evaluate(*truth, *result, {});
+  auto r = evaluate(*truth, *result, plain());
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("terrain.csv:5: node (3.5"), std::string::npos)
       << r.error().message;

@@ -17,7 +17,15 @@ set(EF ${CMAKE_CURRENT_SOURCE_DIR}/eval/fixtures)
 sylva_eval_cli_test(eval_help 0 "Evaluate a result folder" eval --help)
 sylva_eval_cli_test(eval_good 0
   "TP / FN / FP +2 / 0 / 1 \\(matched to small: 0\\).*recall / precision +1.000 / 0.667.*terrain RMSE / bias +5.00 / 5.00 cm"
-  eval --truth ${EF}/truth --result ${EF}/result --out ${CMAKE_CURRENT_BINARY_DIR}/eval_good_metrics)
+  eval --truth ${EF}/truth --result ${EF}/result --out ${CMAKE_CURRENT_BINARY_DIR}/eval_good_metrics
+  --whole-map --no-align)
+# By default only detections inside the truth terrain's extent count (here a 0.25 m square around
+# the origin: trees 8 and 9 lie beyond it). Without the alignment, which would move tree 7 across
+# the square's edge.
+sylva_eval_cli_test(eval_plot_only 0
+  "detections \\(recon.\\) +1 \\(1\\), 2 outside the plot.*TP / FN / FP +1 / 1 / 0"
+  eval --truth ${EF}/truth --result ${EF}/result --out ${CMAKE_CURRENT_BINARY_DIR}/eval_plot_metrics
+  --no-align)
 sylva_eval_cli_test(eval_bad_number 2
   "result_bad/trees.csv:3: column 'y_m' \\(field 3\\): expected a number, found 'abc'"
   eval --truth ${EF}/truth --result ${EF}/result_bad --out ${CMAKE_CURRENT_BINARY_DIR}/eval_bad_metrics)
