@@ -294,6 +294,39 @@ TEST(PayloadSegmenter, CrowdedPlot) {
   }
 }
 
+// Band support (segmentation.min_supporting_bands): bushes reach only the lowest band, so the
+// default (2) drops them while the paper's rule (1) lets filled bushes through; no stem is lost.
+TEST(PayloadSegmenter, BandSupportDropsBushesAndKeepsEveryStem) {
+  SyntheticSceneOptions o;
+  o.seed = 31;
+  o.half_extent_m = 6.0;
+  o.stems = 14;
+  o.bushes = 8;
+  o.min_separation_m = 1.3;
+  std::printf("band support plot seed %llu\n", static_cast<unsigned long long>(o.seed));
+  const SyntheticPayload p = synth::make_synthetic_payload(o);
+  int fp_by_bands[2] = {0, 0};
+  for (const int bands : {1, 2}) {
+    MethodConfig config = default_config();
+    config.segmentation.min_supporting_bands = bands;
+    PayloadSegmenter seg;
+    ASSERT_TRUE(seg.configure(config, p.points_sensor.size()).ok());
+    Result<SegmentationStats> r = seg.process(p.points_sensor, p.map_from_sensor);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    const Evaluation e = evaluate(p, seg);
+    std::printf("bands %d: %zu clusters, %d false positives (%d bushes), %llu unsupported\n", bands,
+                seg.clusters().size(), e.false_positives, e.bush_false_positives,
+                static_cast<unsigned long long>(r.value().unsupported_candidates));
+    fp_by_bands[bands - 1] = e.false_positives;
+    if (bands == 1) EXPECT_EQ(r.value().unsupported_candidates, 0u);
+    for (std::size_t s = 0; s < p.stems.size(); ++s) {
+      EXPECT_EQ(e.matches_per_stem[s], 1) << "bands " << bands << " stem " << s;
+    }
+  }
+  EXPECT_EQ(fp_by_bands[1], 0);
+  EXPECT_GT(fp_by_bands[0], 0) << "the scene no longer exercises the rule: bushes fail anyway";
+}
+
 TEST(PayloadSegmenter, DeterministicAndAllocationFree) {
   const SyntheticPayload& p = scene();
   PayloadSegmenter seg;
