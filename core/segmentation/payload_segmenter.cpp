@@ -122,6 +122,7 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   const std::size_t max_candidates = max_points / per_cluster + 3;
   candidates_.allocate(max_candidates);
   support_.allocate(max_candidates);
+  kept_candidate_.allocate(max_candidates);
   kept_.allocate(max_candidates);
   kept_fitness_.allocate(max_candidates);
   clusters_.allocate(max_candidates);
@@ -281,9 +282,12 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
   // kept_ is a subsequence of the (now sorted) candidates: walk both for the fitness values.
   {
     std::size_t k = 0;
-    for (const CylinderCandidate& c : candidates_) {
+    kept_candidate_.clear();
+    for (std::size_t i = 0; i < candidates_.size(); ++i) {
+      const CylinderCandidate& c = candidates_[i];
       if (k < kept_.size() && same_cylinder(c.cylinder, kept_[k])) {
         if (!kept_fitness_.try_push_back(static_cast<float>(c.fitness))) break;
+        (void)kept_candidate_.try_push_back(static_cast<std::uint32_t>(i));
         ++k;
       }
     }
@@ -328,6 +332,24 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
   for (std::size_t a = 0; a < n_axes; ++a) {
     SegmentedCluster& out = clusters_[a];
     Point3d axis = axis_at_height(kept_[a], dbh_m);
+    // A kept cylinder of an upper band reaches breast height only by extrapolating its axis over
+    // metres, where a few degrees of tilt error become decimetres (and the windowed fit below
+    // then finds no points). The fittest candidate of the band that holds breast height and
+    // agrees with it gives the start instead.
+    if (a < kept_candidate_.size()) {
+      const CylinderCandidate& kept = candidates_[kept_candidate_[a]];
+      const CylinderCandidate* best = nullptr;
+      for (const CylinderCandidate& c : candidates_) {
+        if (!(seg.band_low_m[c.band] <= dbh_m && dbh_m <= seg.band_high_m[c.band])) continue;
+        if (c.band == kept.band || !axes_agree(c, kept, seg)) continue;
+        if (best == nullptr || c.fitness > best->fitness) best = &c;
+      }
+      if (best != nullptr &&
+          !(seg.band_low_m[kept.band] <= dbh_m && dbh_m <= seg.band_high_m[kept.band])) {
+        axis = axis_at_height(best->cylinder, dbh_m);
+        ++stats.axis_points_from_breast_band;
+      }
+    }
     const double r = kept_[a].radius_m;
     slice_.clear();
     for (std::uint32_t j = out.first_point; j < out.first_point + out.point_count; ++j) {

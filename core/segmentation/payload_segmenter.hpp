@@ -69,6 +69,7 @@ struct SegmentationStats {
   std::uint64_t suppressed_candidates = 0;   ///< candidates removed by NMS
   std::uint64_t refined_axis_points = 0;     ///< axis points from a circle fit at dbh_height_m
   std::uint64_t unsupported_candidates = 0;  ///< candidates seen in too few bands (not NMS'd)
+  std::uint64_t axis_points_from_breast_band = 0;  ///< started from the breast-height band's axis
 };
 
 class PayloadSegmenter {
@@ -126,7 +127,8 @@ class PayloadSegmenter {
   FixedVector<Point2f> slice_;                ///< the breast-height slice of one cluster
   std::size_t cluster_point_count_ = 0;
   FixedVector<CylinderCandidate> candidates_;
-  FixedVector<std::uint8_t> support_;  ///< per candidate: bit b set when band b agrees
+  FixedVector<std::uint8_t> support_;          ///< per candidate: bit b set when band b agrees
+  FixedVector<std::uint32_t> kept_candidate_;  ///< per kept axis: its index in candidates_
   FixedVector<BandCylinder> kept_;
   FixedVector<float> kept_fitness_;
   FixedVector<SegmentedCluster> clusters_;

@@ -36,6 +36,12 @@ constexpr double kMaxRefineDriftFraction = 0.15;
 constexpr double kPriorMinReach_m = 0.2;
 constexpr double kPriorRadiusLow = 0.5;
 constexpr double kPriorRadiusHigh = 2.0;
+/// Circles farther than this from the stem's axis line (at least the minimum, else this share of
+/// their radius) are dropped: tracking that followed a branch or a neighbour's stem.
+constexpr double kAxisToleranceMin_m = 0.06;
+constexpr double kAxisToleranceFraction = 0.4;
+/// The axis line needs this many circles to be meaningful.
+constexpr std::size_t kMinCirclesForAxis = 4;
 /// Slack of the gate around the window (noise, bark), at least kMinBand_m.
 constexpr double kGateSlackFraction = 0.1;
 
@@ -258,6 +264,52 @@ StemReconstructor::SliceFit StemReconstructor::trimmed_bullock(const Circle& ini
   return fit;
 }
 
+std::uint32_t StemReconstructor::drop_circles_off_axis() {
+  const std::size_t n = circles_.size();
+  if (n < kMinCirclesForAxis) return 0;
+  // The stem axis is nearly straight (lean plus a sweep of centimetres): the line through two
+  // circles that most others lie close to. Exhaustive over pairs (a stack has tens of circles).
+  const auto tolerance = [](const StemCircle& c) {
+    return std::max(kAxisToleranceMin_m, kAxisToleranceFraction * c.r_m);
+  };
+  const auto off_line = [](const StemCircle& a, const StemCircle& b, const StemCircle& c) {
+    const double t = (c.z_m - a.z_m) / (b.z_m - a.z_m);
+    const double x = a.x_m + t * (b.x_m - a.x_m), y = a.y_m + t * (b.y_m - a.y_m);
+    return std::hypot(c.x_m - x, c.y_m - y);
+  };
+  std::size_t best_i = 0, best_j = 1, best_count = 0;
+  double best_sum = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = i + 1; j < n; ++j) {
+      if (!(circles_[j].z_m - circles_[i].z_m > 1e-6)) continue;
+      std::size_t count = 0;
+      double sum = 0.0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double d = off_line(circles_[i], circles_[j], circles_[k]);
+        if (d <= tolerance(circles_[k])) {
+          ++count;
+          sum += d;
+        }
+      }
+      if (count > best_count || (count == best_count && sum < best_sum)) {
+        best_count = count;
+        best_sum = sum;
+        best_i = i;
+        best_j = j;
+      }
+    }
+  }
+  if (best_count < 2) return 0;
+  const StemCircle a = circles_[best_i], b = circles_[best_j];
+  std::size_t write = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (off_line(a, b, circles_[k]) > tolerance(circles_[k])) continue;
+    circles_[write++] = circles_[k];
+  }
+  circles_.truncate(write);
+  return static_cast<std::uint32_t>(n - write);
+}
+
 bool StemReconstructor::fit_breast_height_slice(std::span<const std::span<const Point3f>> clusters,
                                                 double z_m, CircleFitter& fitter) {
   const auto guide = stem_.centre_at(z_m);
@@ -433,6 +485,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     sum_sq += fits_[i].sum_sq_residual_m2;
     inlier_total += fits_[i].inliers;
   }
+  traits_.circles_off_axis = drop_circles_off_axis();
   if (!stem_.assign(circles_.span())) {
     return fail(ErrorCode::kInternal, "stem: circles out of order");
   }

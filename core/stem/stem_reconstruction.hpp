@@ -68,6 +68,8 @@ struct TreeTraits {
   bool dbh_from_own_slice = false;
   /// Slice fits where the least-squares refinement left the robust circle and was undone.
   std::uint32_t refinements_rejected = 0;
+  /// Circles dropped for lying off the stem's axis line (core/stem/stem_reconstruction.cpp).
+  std::uint32_t circles_off_axis = 0;
 };
 
 class StemReconstructor {
@@ -116,6 +118,8 @@ class StemReconstructor {
   SliceFit trimmed_bullock(const Circle& initial);
   /// Fits a slice centred at z_m inside the window of the stack's circle there and puts it into
   /// circles_ (replacing a regular slice that overlaps it). False when no circle fits.
+  /// Drops the circles off the line most circles agree on; returns how many.
+  std::uint32_t drop_circles_off_axis();
   bool fit_breast_height_slice(std::span<const std::span<const Point3f>> clusters, double z_m,
                                CircleFitter& fitter);
 
