@@ -13,6 +13,9 @@ struct ThreadConfig {
   std::int32_t cpu = -1;      ///< CPU to pin to; -1 = any
 };
 
+/// Which stage the fault injection slows (tests and benchmarks only; kNone in production).
+enum class FaultStage : std::uint8_t { kNone, kIngest, kPayload, kReconstruction };
+
 /// Sec. IV-E: the payload deadline and the degradation ladder.
 struct SchedulerConfig {
   double payload_deadline_s =
@@ -21,6 +24,15 @@ struct SchedulerConfig {
       0.7;  ///< start degrading when a payload's projected time passes this share
   std::int32_t degraded_rht_iterations = 150;
   std::uint32_t payload_queue_depth = 4;
+  double recover_below_fraction =
+      0.35;  ///< step back down the ladder when a payload took less than this share
+  // Fault injection, for tests and benchmarks only: delays the chosen stage by fault_delay_ms per
+  // scan (ingest), per payload (payload) or per reconstruction, for the payloads
+  // [fault_first_payload, fault_first_payload + fault_payload_count) (count 0 = to the end).
+  FaultStage fault_stage = FaultStage::kNone;
+  double fault_delay_ms = 0.0;
+  std::uint32_t fault_first_payload = 0;
+  std::uint32_t fault_payload_count = 0;
 };
 
 /// Fixed memory budget: every buffer is sized from this at start-up.
@@ -29,7 +41,30 @@ struct MemoryConfig {
   std::uint32_t scan_slots = 64;  ///< revolutions buffered between ingest and accumulator
   std::uint32_t max_points_per_scan = 131'072;
   std::uint32_t packet_slots = 4096;
-  bool lock_memory = true;  ///< mlockall + pre-faulting at start-up
+  bool lock_memory = true;               ///< mlockall + pre-faulting at start-up
+  std::uint32_t graph_slots = 4;         ///< pose-graph updates buffered between ingest and mission
+  std::uint32_t max_keyframes = 16'384;  ///< keyframes of one pose-graph update
+};
+
+/// Where the daemon's data comes from; the live back-ends are the drivers' (issue 7).
+enum class SourceBackend : std::uint8_t { kReplay, kLive };
+
+struct SourcesConfig {
+  SourceBackend backend = SourceBackend::kReplay;
+  std::string replay_path;  ///< recording for the replay back-end (`sylva run --replay` overrides)
+  double replay_speed = 1.0;  ///< 1 = real time, S = S x, 0 = lockstep (`--speed` overrides)
+};
+
+/// Budgets `sylva bench deadline --check` enforces (issue 6 targets); a negative value = unchecked.
+struct BudgetConfig {
+  double payload_latency_p50_s = 0.5;
+  double payload_latency_p99_s = 1.0;
+  double final_reconstruction_s = 2.0;  ///< mission end -> last reconstruction
+  double peak_rss_mb = 512.0;
+  std::int64_t max_deadline_misses = 0;
+  std::int64_t max_dropped_scans = 0;
+  std::int64_t max_ingest_allocations = 0;     ///< steady-state allocations of the ingest thread
+  std::int64_t max_pipeline_allocations = -1;  ///< of the mission thread (Mission still allocates)
 };
 
 /// Threads of the pipeline (priorities for SCHED_FIFO where permitted).
@@ -45,6 +80,8 @@ struct RuntimeConfig {
   SchedulerConfig scheduler;
   MemoryConfig memory;
   ThreadsConfig threads;
+  SourcesConfig sources;
+  BudgetConfig budgets;
 };
 
 }  // namespace sylva

@@ -441,6 +441,61 @@ const std::vector<Field>& schema() {
                         1'048'576, "UDP packets buffered before decoding"));
     s.push_back(boolean("memory", "lock_memory", SYLVA_AT(runtime.memory.lock_memory),
                         "mlockall and pre-fault at start-up"));
+    s.push_back(real("scheduler", "recover_below_fraction",
+                     SYLVA_AT(runtime.scheduler.recover_below_fraction), 0.0, 1.0,
+                     "step back down the ladder when a payload took less than this share"));
+    s.push_back(choice<FaultStage>("scheduler", "fault_stage",
+                                   SYLVA_AT(runtime.scheduler.fault_stage),
+                                   {{"none", FaultStage::kNone},
+                                    {"ingest", FaultStage::kIngest},
+                                    {"payload", FaultStage::kPayload},
+                                    {"reconstruction", FaultStage::kReconstruction}},
+                                   "TEST ONLY: the stage the fault injection slows"));
+    s.push_back(real("scheduler", "fault_delay_ms", SYLVA_AT(runtime.scheduler.fault_delay_ms), 0.0,
+                     3'600'000.0,
+                     "TEST ONLY: delay per scan, payload or reconstruction of the faulty stage"));
+    s.push_back(integer("scheduler", "fault_first_payload",
+                        SYLVA_AT(runtime.scheduler.fault_first_payload), 0, 100'000'000,
+                        "TEST ONLY: first payload the fault affects"));
+    s.push_back(integer("scheduler", "fault_payload_count",
+                        SYLVA_AT(runtime.scheduler.fault_payload_count), 0, 100'000'000,
+                        "TEST ONLY: payloads the fault lasts; 0 = to the end"));
+    s.push_back(integer("memory", "graph_slots", SYLVA_AT(runtime.memory.graph_slots), 1, 1024,
+                        "pose-graph updates buffered between ingest and mission"));
+    s.push_back(integer("memory", "max_keyframes", SYLVA_AT(runtime.memory.max_keyframes), 16,
+                        10'000'000, "keyframes of one pose-graph update"));
+    // [sources]
+    s.push_back(
+        choice<SourceBackend>("sources", "backend", SYLVA_AT(runtime.sources.backend),
+                              {{"replay", SourceBackend::kReplay}, {"live", SourceBackend::kLive}},
+                              "where the daemon's packets and poses come from"));
+    s.push_back(text("sources", "replay_path", SYLVA_AT(runtime.sources.replay_path),
+                     "recording of the replay back-end (sylva run --replay overrides)"));
+    s.push_back(real("sources", "replay_speed", SYLVA_AT(runtime.sources.replay_speed), 0.0, 1000.0,
+                     "replay speed: 1 = real time, 0 = lockstep (--speed overrides)"));
+    // [budgets] what `sylva bench deadline --check` enforces; negative = unchecked
+    s.push_back(real("budgets", "payload_latency_p50_s",
+                     SYLVA_AT(runtime.budgets.payload_latency_p50_s), -1.0, kBig,
+                     "median payload completion -> clusters in the tree database"));
+    s.push_back(real("budgets", "payload_latency_p99_s",
+                     SYLVA_AT(runtime.budgets.payload_latency_p99_s), -1.0, kBig,
+                     "99th percentile of the payload latency"));
+    s.push_back(real("budgets", "final_reconstruction_s",
+                     SYLVA_AT(runtime.budgets.final_reconstruction_s), -1.0, kBig,
+                     "mission end -> last reconstruction"));
+    s.push_back(real("budgets", "peak_rss_mb", SYLVA_AT(runtime.budgets.peak_rss_mb), -1.0, kBig,
+                     "peak resident memory (VmHWM)"));
+    s.push_back(integer("budgets", "max_deadline_misses",
+                        SYLVA_AT(runtime.budgets.max_deadline_misses), -1, 1'000'000'000,
+                        "payloads later than the deadline"));
+    s.push_back(integer("budgets", "max_dropped_scans", SYLVA_AT(runtime.budgets.max_dropped_scans),
+                        -1, 1'000'000'000, "scans ingest dropped (ring full)"));
+    s.push_back(integer("budgets", "max_ingest_allocations",
+                        SYLVA_AT(runtime.budgets.max_ingest_allocations), -1, 1'000'000'000,
+                        "steady-state allocations of the ingest thread"));
+    s.push_back(integer("budgets", "max_pipeline_allocations",
+                        SYLVA_AT(runtime.budgets.max_pipeline_allocations), -1, 1'000'000'000,
+                        "steady-state allocations of the mission thread"));
     add_thread(s, "ingest",
                [](SylvaConfig& c) -> ThreadConfig& { return c.runtime.threads.ingest; });
     add_thread(s, "accumulator",

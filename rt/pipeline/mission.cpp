@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 
@@ -116,6 +117,17 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   fitter_ = make_circle_fitter(m.reconstruction.fitter, m.rht, stem_capacity.max_slice_points);
   reconstructor_ =
       std::make_unique<StemReconstructor>(m.reconstruction, m.segmentation, stem_capacity);
+  {  // Runtime degradation (MissionDegradation): fewer RHT triplets, no canopy points.
+    RhtConfig fewer = m.rht;
+    fewer.iterations = config.runtime.scheduler.degraded_rht_iterations;
+    degraded_fitter_ =
+        make_circle_fitter(m.reconstruction.fitter, fewer, stem_capacity.max_slice_points);
+    ReconstructionConfig no_canopy = m.reconstruction;
+    no_canopy.canopy_min_height_m = std::numeric_limits<double>::infinity();
+    no_canopy_reconstructor_ =
+        std::make_unique<StemReconstructor>(no_canopy, m.segmentation, stem_capacity);
+    degradation_ = {};
+  }
   cluster_scratch_.allocate(1'000'000);
   odometry_.clear();
   keyframes_.clear();
@@ -278,7 +290,7 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
   }
   timing.terrain_ms = elapsed_ms(t0);
   t0 = std::chrono::steady_clock::now();
-  timing.reconstructions = reconstruct_ready(false);
+  if (!degradation_.defer_reconstructions) timing.reconstructions = reconstruct_ready(false);
   timing.reconstruction_ms = elapsed_ms(t0);
   timings_.push_back(timing);
 }
@@ -310,9 +322,12 @@ bool Mission::reconstruct_tree(std::uint32_t tree_id) {
   });
   std::vector<std::span<const Point3f>> spans;
   for (const auto& c : tree_clusters_) spans.emplace_back(c);
-  fitter_->reseed(config_.method.rht.seed * 1'000'003ULL + tree_id);
+  CircleFitter& fitter = degradation_.fewer_rht_iterations ? *degraded_fitter_ : *fitter_;
+  StemReconstructor& reconstructor =
+      degradation_.skip_canopy_hulls ? *no_canopy_reconstructor_ : *reconstructor_;
+  fitter.reseed(config_.method.rht.seed * 1'000'003ULL + tree_id);
   TerrainRef terrain{&terrain_.grid(), 0.0};
-  const Status status = reconstructor_->reconstruct(spans, terrain, *fitter_);
+  const Status status = reconstructor.reconstruct(spans, terrain, fitter);
   tree_manager_.mark_reconstructed(tree_id, poses_.version());
   if (results_.size() <= tree_id) results_.resize(tree_id + 1);
   TreeResult& result = results_[tree_id];
@@ -325,8 +340,8 @@ bool Mission::reconstruct_tree(std::uint32_t tree_id) {
   }
   ++counters_.reconstructions;
   result.reconstructed = true;
-  result.traits = reconstructor_->traits();
-  result.curve.assign(reconstructor_->curve().begin(), reconstructor_->curve().end());
+  result.traits = reconstructor.traits();
+  result.curve.assign(reconstructor.curve().begin(), reconstructor.curve().end());
   return true;
 }
 

@@ -68,6 +68,14 @@ struct MissionOptions {
   bool realign_on_pose_graph = true;
 };
 
+/// Work the runtime's scheduler may shed (rt/degradation_ladder.hpp). The default sheds nothing,
+/// so `sylva process` is unaffected.
+struct MissionDegradation {
+  bool defer_reconstructions = false;  ///< no reconstructions after a payload (finish() does them)
+  bool fewer_rht_iterations = false;   ///< scheduler.degraded_rht_iterations triplets per circle
+  bool skip_canopy_hulls = false;      ///< no crown points collected, crown traits stay empty
+};
+
 class Mission {
  public:
   Mission();
@@ -102,6 +110,9 @@ class Mission {
     return tree_manager_.coverage(tree_id, poses_);
   }
 
+  /// Set by the runtime's scheduler between calls; takes effect with the next payload.
+  void set_degradation(const MissionDegradation& degradation) { degradation_ = degradation; }
+
   /// Coordinates in the outputs are map frame + this offset (a cloud's large UTM origin).
   void set_output_offset(const Point3d& offset_m) { output_offset_m_ = offset_m; }
 
@@ -134,6 +145,10 @@ class Mission {
   GlobalTerrain terrain_;
   std::unique_ptr<CircleFitter> fitter_;
   std::unique_ptr<StemReconstructor> reconstructor_;
+  // The runtime's degraded variants (MissionDegradation), built at configure().
+  MissionDegradation degradation_{};
+  std::unique_ptr<CircleFitter> degraded_fitter_;
+  std::unique_ptr<StemReconstructor> no_canopy_reconstructor_;
   // Poses: the SLAM keyframes of the latest update, extended by corrected odometry after them.
   std::vector<StampedPose> odometry_;
   std::vector<StampedPose> keyframes_;

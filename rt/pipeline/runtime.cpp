@@ -1,0 +1,532 @@
+// Runtime: the threads around Mission (see runtime.hpp).
+#include "rt/pipeline/runtime.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+
+#include "core/base/alloc_guard.hpp"
+#include "drivers/lidar/revolution_assembler.hpp"
+#include "drivers/lidar/sensor_model.hpp"
+#include "drivers/lidar/vlp16_packet.hpp"
+#include "drivers/lidar/xt32_packet.hpp"
+#include "rt/spsc_ring.hpp"
+#include "rt/thread_setup.hpp"
+
+namespace sylva {
+namespace {
+
+constexpr StampNs kReceiveTimeoutNs = 5'000'000;  // a quiet source is polled every 5 ms
+constexpr std::size_t kOdometryBatch = 256;
+constexpr std::size_t kLatencySamples = 1 << 18;
+constexpr std::size_t kPayloadSamples = 1 << 14;
+
+double ms_between(StampNs from_ns, StampNs to_ns) {
+  return static_cast<double>(to_ns - from_ns) / 1e6;
+}
+
+// Idle wait of a worker with nothing to do: real time, not the hal::Clock, so that a ManualClock
+// only moves by the work (and injected faults) it is meant to measure.
+void idle_pause() { std::this_thread::sleep_for(std::chrono::microseconds(200)); }
+
+}  // namespace
+
+struct Runtime::Event {
+  enum class Kind : std::uint8_t { kScan, kOdometry, kGraph, kEnd };
+  Kind kind = Kind::kEnd;
+  std::uint32_t slot = 0;
+  StampNs ingest_ns = 0;  ///< hal::Clock time the event was queued
+  StampedPose pose{};
+};
+
+struct Runtime::ScanSlot {
+  ScanHeader header{};
+  FixedVector<LidarPoint> points;
+  StampNs last_point_ns = 0;
+};
+
+struct Runtime::GraphSlot {
+  std::uint64_t graph_version = 0;
+  FixedVector<StampedPose> keyframes;
+};
+
+struct Runtime::Rings {
+  rt::SpscRing<Event, kEventRingSlots> events;     // ingest -> mission
+  rt::SpscRing<std::uint32_t, 65'536> free_scans;  // mission -> ingest
+  rt::SpscRing<std::uint32_t, 1024> free_graphs;   // mission -> ingest
+};
+
+Runtime::Runtime() = default;
+
+Runtime::~Runtime() {
+  request_stop();
+  (void)join();
+}
+
+Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& options,
+                          hal::LidarSource& lidar, hal::PoseSource& poses, hal::Clock& clock) {
+  config_ = config;
+  options_ = options;
+  lidar_ = &lidar;
+  poses_ = &poses;
+  clock_ = &clock;
+  const MemoryConfig& m = config.runtime.memory;
+  const std::uint64_t scan_slots = m.scan_slots;
+  const std::uint64_t points = m.max_points_per_scan;
+  budget_ = {};
+  budget_.add("scan slots (" + std::to_string(scan_slots) + " x " + std::to_string(points) +
+                  " points x " + std::to_string(sizeof(LidarPoint)) + " B)",
+              scan_slots * points * sizeof(LidarPoint));
+  budget_.add("revolution assembler (2 x " + std::to_string(points) + " points)",
+              2 * points * sizeof(LidarPoint));
+  budget_.add("packet batch (" + std::to_string(m.packet_slots) + " x " +
+                  std::to_string(sizeof(hal::PacketSlot)) + " B)",
+              std::uint64_t{m.packet_slots} * sizeof(hal::PacketSlot));
+  budget_.add("pose-graph slots (" + std::to_string(m.graph_slots + 1) + " x " +
+                  std::to_string(m.max_keyframes) + " keyframes)",
+              std::uint64_t{m.graph_slots + 1} * m.max_keyframes * sizeof(StampedPose));
+  budget_.add("rings", sizeof(Rings));
+  const MethodConfig& method = config.method;
+  // Mission's own buffers (sized in Mission::configure): an estimate from the capacities - the
+  // payload point buffers (voxel sink x2, accumulator, segmenter), the stored clusters, the
+  // terrain grid and the reconstruction scratch.
+  budget_.add("mission payload buffers (estimate: 4 x " +
+                  std::to_string(method.payload.max_points) + " points x 12 B)",
+              4ULL * method.payload.max_points * sizeof(Point3f));
+  budget_.add("mission reconstruction scratch (1e6 points x 24 B)", 1'000'000ULL * 24);
+  budget_.add("global terrain grid (estimate: " + std::to_string(method.global_terrain.max_cells) +
+                  " cells x 4 B)",
+              std::uint64_t{method.global_terrain.max_cells} * 4);
+  if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
+  if (m.scan_slots > 65'536 || m.graph_slots + 1 > 1024) {
+    return fail(ErrorCode::kConfig, "memory.scan_slots <= 65536 and memory.graph_slots <= 1023");
+  }
+
+  if (auto s = mission_.configure(config, options.mission); !s) return s;
+  rings_ = std::make_unique<Rings>();
+  scan_slots_ = std::vector<ScanSlot>(m.scan_slots);
+  for (std::uint32_t i = 0; i < m.scan_slots; ++i) {
+    scan_slots_[i].points.allocate(m.max_points_per_scan);
+    if (m.lock_memory) {  // pre-fault: construct every point once so the pages are resident
+      (void)scan_slots_[i].points.try_resize(m.max_points_per_scan);
+      scan_slots_[i].points.clear();
+    }
+    (void)rings_->free_scans.try_push(i);
+  }
+  graph_slots_ = std::vector<GraphSlot>(m.graph_slots);
+  for (std::uint32_t i = 0; i < m.graph_slots; ++i) {
+    graph_slots_[i].keyframes.allocate(m.max_keyframes);
+    (void)rings_->free_graphs.try_push(i);
+  }
+  graph_scratch_.assign(m.max_keyframes, StampedPose{});
+  packets_ = std::vector<hal::PacketSlot>(m.packet_slots);
+  odometry_batch_.assign(kOdometryBatch, StampedPose{});
+  pending_.assign(m.scan_slots, 0);
+  pending_origin_.assign(m.scan_slots, 0);
+  ladder_ = std::make_unique<rt::DegradationLadder>(config.runtime.scheduler);
+  for (rt::LatencyRecorder* r : {&ingest_batch_ms_, &accumulator_ms_, &pose_graph_ms_}) {
+    r->reserve(kLatencySamples);
+  }
+  for (rt::LatencyRecorder* r : {&segmentation_ms_, &tree_manager_ms_, &terrain_ms_,
+                                 &reconstruction_ms_, &payload_latency_ms_}) {
+    r->reserve(kPayloadSamples);
+  }
+  report_ = {};
+  report_.ladder_events.reserve(kMaxLadderEvents);
+  report_.allocation_hooks = alloc_guard::hooks_installed();
+  return {};
+}
+
+Status Runtime::start() {
+  if (!rings_) return fail(ErrorCode::kInternal, "Runtime::start() before configure()");
+  mission_thread_ = std::thread([this] { mission_main(); });
+  ingest_thread_ = std::thread([this] { ingest_main(); });
+  return {};
+}
+
+Status Runtime::join() {
+  if (ingest_thread_.joinable()) ingest_thread_.join();
+  if (mission_thread_.joinable()) mission_thread_.join();
+  report_.thread_warnings = ingest_warning_;
+  if (!mission_warning_.empty()) {
+    report_.thread_warnings += (report_.thread_warnings.empty() ? "" : " ") + mission_warning_;
+  }
+  if (ingest_error_) return *ingest_error_;
+  return {};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ingest thread.
+
+void Runtime::ingest_main() {
+  if (auto s = rt::apply_thread_config(config_.runtime.threads.ingest, "sylva-ingest"); !s) {
+    ingest_warning_ = s.error().message;
+  }
+  const bool vlp16 = options_.sensor_model.find("vlp16") != std::string::npos ||
+                     options_.sensor_model.find("velodyne") != std::string::npos;
+  lidar::SensorModel model = vlp16 ? lidar::vlp16_model() : lidar::xt32_nominal_model();
+  if (!vlp16 && !options_.calibration_csv.empty()) {
+    auto parsed = lidar::xt32_model_from_csv_text(options_.calibration_csv, "sensor_calibration");
+    if (!parsed) {
+      ingest_error_ = std::move(parsed).error();
+    } else {
+      model = *parsed;
+    }
+  }
+  lidar::DecodeOptions decode;
+  decode.return_mode = ReturnMode::kStrongest;
+  decode.min_range_m = model.min_range_m;
+  decode.max_range_m = model.max_range_m;
+  lidar::RevolutionAssembler assembler(config_.runtime.memory.max_points_per_scan);
+  lidar::PacketPoints packet_points;
+  hal::PoseGraphUpdate graph;
+  Rings& rings = *rings_;
+  const SchedulerConfig& scheduler = config_.runtime.scheduler;
+  const bool ingest_fault =
+      scheduler.fault_stage == FaultStage::kIngest && scheduler.fault_delay_ms > 0.0;
+
+  // Pushes an event; a lockstep replay waits for room, live data is dropped (false).
+  const auto push = [&](const Event& event) {
+    while (!rings.events.try_push(event)) {
+      if (!options_.lockstep || stop_requested_.load(std::memory_order_acquire)) return false;
+      idle_pause();
+    }
+    report_.event_ring_high_water =
+        std::max(report_.event_ring_high_water, rings.events.size_approx());
+    return true;
+  };
+  const auto take_slot = [&](std::uint32_t& slot) {
+    while (!rings.free_scans.try_pop(slot)) {
+      if (!options_.lockstep || stop_requested_.load(std::memory_order_acquire)) return false;
+      idle_pause();
+    }
+    return true;
+  };
+  const auto on_scan = [&](const lidar::Scan& scan) {
+    ++report_.scans;
+    std::uint32_t slot = 0;
+    // Room for the scan event must exist before a slot is taken (one producer: size only falls).
+    if (!options_.lockstep && rings.events.size_approx() >= kEventRingSlots) {
+      ++report_.scans_dropped_no_slot;
+      return;
+    }
+    if (!take_slot(slot)) {
+      ++report_.scans_dropped_no_slot;
+      return;
+    }
+    const std::size_t in_use = slots_in_use_.fetch_add(1, std::memory_order_relaxed) + 1;
+    report_.scan_slots_high_water = std::max(report_.scan_slots_high_water, in_use);
+    ScanSlot& s = scan_slots_[slot];
+    s.header = scan.header;
+    s.points.clear();
+    s.last_point_ns = scan.header.stamp_ns;
+    for (const LidarPoint& p : scan.points) {
+      if (!s.points.try_push_back(p)) {
+        ++report_.scan_points_truncated;
+        continue;
+      }
+      s.last_point_ns = std::max(s.last_point_ns, scan.header.stamp_ns + p.time_offset_ns);
+    }
+    Event e;
+    e.kind = Event::Kind::kScan;
+    e.slot = slot;
+    e.ingest_ns = clock_->now_ns();
+    if (!push(e)) ++report_.scans_dropped_no_slot;  // (cannot happen outside lockstep stop)
+    if (ingest_fault) {
+      clock_->sleep_until_ns(clock_->now_ns() + from_seconds(scheduler.fault_delay_ms / 1e3));
+    }
+  };
+
+  alloc_guard::enter_steady_state();
+  bool lidar_ended = false, poses_ended = false;
+  std::uint32_t graph_slot = 0;
+  bool have_graph_slot = false;
+  while (!ingest_error_) {
+    ingest_heartbeat_.fetch_add(1, std::memory_order_relaxed);
+    if (stop_requested_.load(std::memory_order_acquire)) {
+      report_.stopped_early = !(lidar_ended && poses_ended);
+      break;
+    }
+    std::size_t received = 0;
+    if (!lidar_ended) {
+      auto got = lidar_->receive(packets_, kReceiveTimeoutNs);
+      if (!got) {
+        ingest_error_ = std::move(got).error();
+        break;
+      }
+      received = *got;
+      const StampNs t0 = clock_->now_ns();
+      for (std::size_t i = 0; i < received; ++i) {
+        const hal::PacketSlot& packet = packets_[i];
+        ++report_.packets;
+        Status decoded;
+        if (vlp16) {
+          auto parsed = lidar::parse_vlp16(packet.payload(), report_.packets - 1);
+          decoded = parsed ? lidar::decode_vlp16(*parsed, packet.receive_stamp_ns, model, decode,
+                                                 packet_points)
+                           : Status(std::move(parsed).error());
+        } else {
+          auto parsed = lidar::parse_xt32(packet.payload(), report_.packets - 1);
+          decoded = parsed ? lidar::decode_xt32(*parsed, model, decode, packet_points)
+                           : Status(std::move(parsed).error());
+        }
+        if (!decoded) {
+          ++report_.bad_packets;
+          continue;
+        }
+        assembler.add(packet_points, on_scan);
+      }
+      if (received > 0) ingest_batch_ms_.record(ms_between(t0, clock_->now_ns()));
+      lidar_ended = received == 0 && lidar_->link_state() == hal::LinkState::kEnded;
+    }
+    if (!poses_ended) {
+      // A graph update needs a slot to land in; without one it lands in scratch and is dropped.
+      if (!have_graph_slot) {
+        have_graph_slot = rings.free_graphs.try_pop(graph_slot);
+        while (!have_graph_slot && options_.lockstep &&
+               !stop_requested_.load(std::memory_order_acquire)) {
+          idle_pause();
+          have_graph_slot = rings.free_graphs.try_pop(graph_slot);
+        }
+      }
+      if (have_graph_slot) {
+        FixedVector<StampedPose>& kf = graph_slots_[graph_slot].keyframes;
+        (void)kf.try_resize(kf.capacity());
+        graph.keyframes = kf.span();
+      } else {
+        graph.keyframes = graph_scratch_;
+      }
+      auto batch = poses_->receive(odometry_batch_, graph, received == 0 ? kReceiveTimeoutNs : 0);
+      if (!batch) {
+        ingest_error_ = std::move(batch).error();
+        break;
+      }
+      for (std::size_t i = 0; i < batch->odometry_count; ++i) {
+        Event e;
+        e.kind = Event::Kind::kOdometry;
+        e.pose = odometry_batch_[i];
+        e.ingest_ns = clock_->now_ns();
+        if (!push(e)) ++report_.odometry_dropped;
+      }
+      if (batch->has_graph) {
+        report_.graph_keyframes_truncated += graph.truncated_keyframes;
+        bool queued = false;
+        if (have_graph_slot) {
+          GraphSlot& g = graph_slots_[graph_slot];
+          g.graph_version = graph.graph_version;
+          g.keyframes.truncate(graph.keyframe_count);
+          Event e;
+          e.kind = Event::Kind::kGraph;
+          e.slot = graph_slot;
+          e.ingest_ns = clock_->now_ns();
+          queued = push(e);
+          have_graph_slot = !queued;  // a slot not handed over is kept for the next update
+        }
+        if (!queued) ++report_.graphs_dropped;
+      }
+      poses_ended = batch->ended;
+    }
+    if (lidar_ended && poses_ended) break;
+  }
+  // End of the mission (or a stop): the buffered revolution still carries data.
+  assembler.flush(on_scan);
+  report_.lost_packets = assembler.counters().lost_packets;
+  report_.ingest_allocations = alloc_guard::this_thread_steady_state_allocations();
+  alloc_guard::leave_steady_state();
+  Event end;
+  end.kind = Event::Kind::kEnd;
+  end.ingest_ns = clock_->now_ns();
+  while (!rings.events.try_push(end)) idle_pause();  // the end marker must arrive
+  ingest_done_.store(true, std::memory_order_release);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Mission thread.
+
+StampNs Runtime::origin_of(const Event& event) {
+  // Lockstep: queueing behind back-pressure is not real time, so latency starts when the mission
+  // thread takes the event.
+  return options_.lockstep ? clock_->now_ns() : event.ingest_ns;
+}
+
+void Runtime::apply_degradation() {
+  MissionDegradation d;
+  d.defer_reconstructions = ladder_->defer_reconstructions();
+  d.fewer_rht_iterations = ladder_->fewer_rht_iterations();
+  d.skip_canopy_hulls = ladder_->skip_canopy_hulls();
+  mission_.set_degradation(d);
+}
+
+void Runtime::observe_payloads(StampNs origin_ns) {
+  const auto& timings = mission_.timings();
+  const SchedulerConfig& scheduler = config_.runtime.scheduler;
+  while (timings_seen_ < timings.size()) {
+    const PayloadTiming& t = timings[timings_seen_++];
+    ++report_.payloads;
+    segmentation_ms_.record(t.segmentation_ms);
+    tree_manager_ms_.record(t.tree_manager_ms);
+    terrain_ms_.record(t.terrain_ms);
+    reconstruction_ms_.record(t.reconstruction_ms);
+    // The payload's clusters reached the tree database after segmentation and the Tree Manager;
+    // terrain and reconstructions come after. The call began at `now - all stages`.
+    const double stages_ms =
+        t.segmentation_ms + t.tree_manager_ms + t.terrain_ms + t.reconstruction_ms;
+    double latency_ms =
+        ms_between(origin_ns, clock_->now_ns()) - stages_ms + t.segmentation_ms + t.tree_manager_ms;
+    latency_ms = std::max(latency_ms, t.segmentation_ms + t.tree_manager_ms);
+    // Fault injection (tests and benchmarks only): the slowed stage's delay counts in the payload.
+    const std::uint64_t index = report_.payloads - 1;
+    const bool in_fault_window =
+        scheduler.fault_delay_ms > 0.0 && index >= scheduler.fault_first_payload &&
+        (scheduler.fault_payload_count == 0 ||
+         index < std::uint64_t{scheduler.fault_first_payload} + scheduler.fault_payload_count);
+    double fault_ms = 0.0;
+    if (in_fault_window && scheduler.fault_stage == FaultStage::kPayload) {
+      fault_ms = scheduler.fault_delay_ms;
+    } else if (in_fault_window && scheduler.fault_stage == FaultStage::kReconstruction) {
+      fault_ms = scheduler.fault_delay_ms * t.reconstructions;
+    }
+    if (fault_ms > 0.0) {
+      clock_->sleep_until_ns(clock_->now_ns() + from_seconds(fault_ms / 1e3));
+      latency_ms += fault_ms;
+    }
+    payload_latency_ms_.record(latency_ms);
+    const rt::LadderChange change = ladder_->observe(latency_ms / 1e3);
+    if (change.changed()) {
+      std::fprintf(stderr, "sylva: scheduler: payload %llu took %.3f s of %.1f s: %s -> %s\n",
+                   static_cast<unsigned long long>(report_.payloads), latency_ms / 1e3,
+                   scheduler.payload_deadline_s, rt::to_string(change.from),
+                   rt::to_string(change.to));
+      if (report_.ladder_events.size() < kMaxLadderEvents) {
+        report_.ladder_events.push_back(
+            {report_.payloads, change.from, change.to, latency_ms / 1e3});
+      }
+      apply_degradation();
+    }
+    if (change.deadline_missed) {
+      std::fprintf(stderr, "sylva: scheduler: payload %llu missed its deadline (%.3f s > %.1f s)\n",
+                   static_cast<unsigned long long>(report_.payloads), latency_ms / 1e3,
+                   scheduler.payload_deadline_s);
+    }
+    // The last step: when more than a payload's worth of scans is queued, drop the oldest.
+    if (ladder_->drop_oldest_payload() && drop_scans_left_ == 0 && report_.payloads > 0) {
+      const std::uint64_t per_payload =
+          std::max<std::uint64_t>(1, report_.scans_fed / report_.payloads);
+      if (rings_->events.size_approx() > per_payload) {
+        drop_scans_left_ = per_payload;
+        ++report_.payloads_dropped;
+        std::fprintf(stderr, "sylva: scheduler: dropping the oldest queued payload (%llu scans)\n",
+                     static_cast<unsigned long long>(per_payload));
+      }
+    }
+  }
+}
+
+void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
+  ScanSlot& s = scan_slots_[slot];
+  if (drop_scans_left_ > 0) {
+    --drop_scans_left_;
+    ++report_.scans_dropped_by_ladder;
+  } else {
+    ++report_.scans_fed;
+    const StampNs t0 = clock_->now_ns();
+    const std::size_t before = mission_.timings().size();
+    mission_.add_scan(s.header, s.points.span());
+    if (mission_.timings().size() == before) {
+      accumulator_ms_.record(ms_between(t0, clock_->now_ns()));
+    } else {
+      observe_payloads(origin_ns);
+    }
+  }
+  slots_in_use_.fetch_sub(1, std::memory_order_relaxed);
+  (void)rings_->free_scans.try_push(slot);  // never full: it holds at most scan_slots indices
+}
+
+void Runtime::release_scans(bool all) {
+  while (pending_count_ > 0) {
+    const std::uint32_t slot = pending_[pending_head_];
+    if (!all && !(have_odometry_ && scan_slots_[slot].last_point_ns <= latest_odometry_ns_)) break;
+    pending_head_ = (pending_head_ + 1) % pending_.size();
+    --pending_count_;
+    feed_scan(slot, pending_origin_[slot]);
+  }
+}
+
+void Runtime::mission_main() {
+  if (auto s = rt::apply_thread_config(config_.runtime.threads.payload_worker, "sylva-mission");
+      !s) {
+    mission_warning_ = s.error().message;
+  }
+  Rings& rings = *rings_;
+  alloc_guard::enter_steady_state();
+  Event e;
+  for (;;) {
+    mission_heartbeat_.fetch_add(1, std::memory_order_relaxed);
+    if (!rings.events.try_pop(e)) {
+      idle_pause();
+      continue;
+    }
+    if (e.kind == Event::Kind::kEnd) break;
+    const StampNs origin_ns = origin_of(e);
+    switch (e.kind) {
+      case Event::Kind::kScan: {
+        const std::size_t tail = (pending_head_ + pending_count_) % pending_.size();
+        pending_[tail] = e.slot;
+        pending_origin_[e.slot] = origin_ns;
+        ++pending_count_;
+        report_.pending_scans_high_water =
+            std::max(report_.pending_scans_high_water, pending_count_);
+        release_scans(false);
+        break;
+      }
+      case Event::Kind::kOdometry: {
+        const std::size_t before = mission_.timings().size();
+        mission_.add_odometry(e.pose);  // may process a payload held for want of a pose
+        if (mission_.timings().size() != before) observe_payloads(origin_ns);
+        latest_odometry_ns_ =
+            have_odometry_ ? std::max(latest_odometry_ns_, e.pose.stamp_ns) : e.pose.stamp_ns;
+        have_odometry_ = true;
+        release_scans(false);
+        break;
+      }
+      case Event::Kind::kGraph: {
+        GraphSlot& g = graph_slots_[e.slot];
+        const StampNs t0 = clock_->now_ns();
+        mission_.add_pose_graph(g.graph_version, g.keyframes.span());
+        pose_graph_ms_.record(ms_between(t0, clock_->now_ns()));
+        (void)rings.free_graphs.try_push(e.slot);
+        break;
+      }
+      case Event::Kind::kEnd:
+        break;
+    }
+  }
+  release_scans(true);
+  report_.pipeline_allocations = alloc_guard::this_thread_steady_state_allocations();
+  alloc_guard::leave_steady_state();
+  // Mission end: the last partial payload and the final reconstructions, with everything the
+  // ladder deferred. Back to full quality for them.
+  const StampNs end_ns = clock_->now_ns();
+  mission_.set_degradation({});
+  report_.finish_allocations = alloc_guard::count_allocations([&] {
+    mission_.finish();
+    observe_payloads(end_ns);
+  });
+  report_.final_reconstruction_s = to_seconds(clock_->now_ns() - end_ns);
+  report_.deadline_misses = ladder_->deadline_misses();
+  report_.steps_up = ladder_->steps_up();
+  report_.steps_down = ladder_->steps_down();
+  report_.highest_level = ladder_->highest_level();
+  report_.ingest_batch = ingest_batch_ms_.summary();
+  report_.accumulator = accumulator_ms_.summary();
+  report_.pose_graph = pose_graph_ms_.summary();
+  report_.segmentation = segmentation_ms_.summary();
+  report_.tree_manager = tree_manager_ms_.summary();
+  report_.terrain = terrain_ms_.summary();
+  report_.reconstruction = reconstruction_ms_.summary();
+  report_.payload_latency = payload_latency_ms_.summary();
+  finished_.store(true, std::memory_order_release);
+}
+
+}  // namespace sylva

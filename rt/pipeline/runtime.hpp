@@ -1,0 +1,197 @@
+// Runtime: the method (Mission) driven by threads from the HAL, for `sylva run` and
+// `sylva bench deadline`.
+//
+// Threads and hand-overs (all buffers sized at configure() from [memory]; rings carry handles):
+//   ingest   LidarSource + PoseSource -> decode packets, assemble revolutions into scan slots
+//            -> SpscRing<Event> (scan slot index, odometry sample, pose-graph slot index).
+//            Never blocks on a slow consumer: with no free slot or no ring space the scan (or
+//            sample) is dropped and counted. Only a lockstep replay (speed 0) waits instead,
+//            because a recording can wait and live data cannot.
+//   mission  pops events in order, holds each scan until odometry covers its last point (as
+//            `sylva process` does), and drives Mission: accumulator, payload segmentation, Tree
+//            Manager, terrain and reconstructions. One thread, because Mission is not thread-safe
+//            (see docs/RUNTIME.md for why the payload and reconstruction workers are not split
+//            yet). The scheduler (DegradationLadder) observes every payload's latency and sheds
+//            work in the documented order; fault injection slows a chosen stage.
+//   caller   (sylva run / bench) supervises: signals, watchdog while both workers are alive.
+// The results equal `sylva process` on the same recording whenever no scan is dropped and the
+// ladder stays at normal (docs/RUNTIME.md gives the tolerance).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "drivers/hal/clock.hpp"
+#include "drivers/hal/lidar_source.hpp"
+#include "drivers/hal/pose_source.hpp"
+#include "rt/degradation_ladder.hpp"
+#include "rt/latency_recorder.hpp"
+#include "rt/memory_budget.hpp"
+#include "rt/pipeline/mission.hpp"
+
+namespace sylva {
+
+struct RuntimeOptions {
+  MissionOptions mission{};
+  /// Back-pressure instead of dropping (a lockstep replay); payload latency is then measured from
+  /// when the mission thread takes the completing scan, as queueing in lockstep is not real time.
+  bool lockstep = false;
+  /// Sensor model and XT32 calibration of the source (the replay reads them from the recording).
+  std::string sensor_model = "hesai_xt32";
+  std::string calibration_csv;
+};
+
+/// One step of the ladder, for the report.
+struct LadderEvent {
+  std::uint64_t payload = 0;  ///< payloads observed so far
+  rt::DegradeLevel from = rt::DegradeLevel::kNormal;
+  rt::DegradeLevel to = rt::DegradeLevel::kNormal;
+  double latency_s = 0.0;
+};
+
+/// Everything `sylva bench deadline` reports.
+struct RunReport {
+  // Ingest.
+  std::uint64_t packets = 0;
+  std::uint64_t bad_packets = 0;
+  std::uint64_t lost_packets = 0;  ///< missing from the sensor's sequence
+  std::uint64_t scans = 0;         ///< revolutions assembled
+  std::uint64_t scans_dropped_no_slot = 0;
+  std::uint64_t scan_points_truncated = 0;
+  std::uint64_t odometry_dropped = 0;
+  std::uint64_t graphs_dropped = 0;
+  std::uint64_t graph_keyframes_truncated = 0;
+  // Mission thread.
+  std::uint64_t scans_fed = 0;
+  std::uint64_t payloads = 0;
+  std::uint64_t payloads_dropped = 0;  ///< by the ladder's last step
+  std::uint64_t scans_dropped_by_ladder = 0;
+  std::uint64_t deadline_misses = 0;
+  std::array<std::uint64_t, rt::kDegradeLevels> steps_up{};
+  std::array<std::uint64_t, rt::kDegradeLevels> steps_down{};
+  rt::DegradeLevel highest_level = rt::DegradeLevel::kNormal;
+  std::vector<LadderEvent> ladder_events;  ///< in order (the first kMaxLadderEvents)
+  // Queues.
+  std::size_t event_ring_high_water = 0;
+  std::size_t scan_slots_high_water = 0;  ///< scan slots in use at once
+  std::size_t pending_scans_high_water = 0;
+  // Latencies (ms).
+  rt::LatencySummary ingest_batch;  ///< decode + assemble one receive() batch
+  rt::LatencySummary accumulator;   ///< add_scan without the payload work it triggers
+  rt::LatencySummary pose_graph;
+  rt::LatencySummary segmentation;
+  rt::LatencySummary tree_manager;
+  rt::LatencySummary terrain;
+  rt::LatencySummary reconstruction;
+  rt::LatencySummary payload_latency;   ///< payload complete -> its clusters in the tree database
+  double final_reconstruction_s = 0.0;  ///< mission end (last message handled) -> finish() done
+  // Allocations after enter_steady_state() (hooks_installed false = not counted).
+  bool allocation_hooks = false;
+  std::uint64_t ingest_allocations = 0;
+  std::uint64_t pipeline_allocations = 0;  ///< mission thread, before finish()
+  std::uint64_t finish_allocations = 0;    ///< finish() (end of mission, not steady state)
+  // Set-up.
+  std::string thread_warnings;
+  bool stopped_early = false;  ///< request_stop() before the source ended
+};
+
+class Runtime {
+ public:
+  static constexpr std::size_t kEventRingSlots = 8192;
+  static constexpr std::size_t kMaxLadderEvents = 4096;
+
+  Runtime();
+  ~Runtime();
+  Runtime(const Runtime&) = delete;
+  Runtime& operator=(const Runtime&) = delete;
+
+  /// Sizes every buffer and checks them against memory.memory_budget_mb (kCapacity with the
+  /// numbers when they do not fit). The sources and the clock must outlive the Runtime.
+  Status configure(const SylvaConfig& config, const RuntimeOptions& options,
+                   hal::LidarSource& lidar, hal::PoseSource& poses, hal::Clock& clock);
+  /// The buffers configure() sized (also when it failed the budget check).
+  [[nodiscard]] const rt::MemoryBudget& budget() const noexcept { return budget_; }
+
+  /// Starts the ingest and mission threads.
+  Status start();
+  /// Asks ingest to stop reading; queued data is still processed, then Mission::finish() runs.
+  void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }
+  /// True once the mission thread has finished (finish() done). Then join().
+  [[nodiscard]] bool finished() const noexcept { return finished_.load(std::memory_order_acquire); }
+  /// Loop counters of the two workers: the supervisor's watchdog sends WATCHDOG=1 only while
+  /// both move (or have ended normally).
+  [[nodiscard]] std::uint64_t ingest_heartbeat() const noexcept {
+    return ingest_heartbeat_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint64_t mission_heartbeat() const noexcept {
+    return mission_heartbeat_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] bool ingest_done() const noexcept {
+    return ingest_done_.load(std::memory_order_acquire);
+  }
+  /// Waits for both threads; the error of a source that failed, if any.
+  Status join();
+
+  [[nodiscard]] Mission& mission() noexcept { return mission_; }
+  [[nodiscard]] const RunReport& report() const noexcept { return report_; }
+
+ private:
+  struct Event;
+  struct ScanSlot;
+  struct GraphSlot;
+  struct Rings;
+  void ingest_main();
+  void mission_main();
+  // Mission thread helpers.
+  void release_scans(bool all);
+  void feed_scan(std::uint32_t slot, StampNs origin_ns);
+  void observe_payloads(StampNs origin_ns);
+  void apply_degradation();
+  StampNs origin_of(const Event& event);
+
+  SylvaConfig config_{};
+  RuntimeOptions options_{};
+  hal::LidarSource* lidar_ = nullptr;
+  hal::PoseSource* poses_ = nullptr;
+  hal::Clock* clock_ = nullptr;
+  rt::MemoryBudget budget_;
+  Mission mission_;
+  std::unique_ptr<Rings> rings_;
+  std::vector<ScanSlot> scan_slots_;
+  std::vector<GraphSlot> graph_slots_;
+  std::vector<hal::PacketSlot> packets_;
+  std::vector<StampedPose> odometry_batch_;
+  std::vector<StampedPose> graph_scratch_;
+  // Mission thread state.
+  std::vector<std::uint32_t> pending_;   // scan slots waiting for odometry (a FIFO)
+  std::vector<StampNs> pending_origin_;  // per scan slot: when its latency starts
+  std::size_t pending_head_ = 0;
+  std::size_t pending_count_ = 0;
+  StampNs latest_odometry_ns_ = 0;
+  bool have_odometry_ = false;
+  std::size_t timings_seen_ = 0;
+  std::uint64_t drop_scans_left_ = 0;
+  std::unique_ptr<rt::DegradationLadder> ladder_;
+  rt::LatencyRecorder ingest_batch_ms_, accumulator_ms_, pose_graph_ms_, segmentation_ms_,
+      tree_manager_ms_, terrain_ms_, reconstruction_ms_, payload_latency_ms_;
+  RunReport report_{};
+  std::atomic<std::size_t> slots_in_use_{0};
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<bool> ingest_done_{false};
+  std::atomic<std::uint64_t> ingest_heartbeat_{0};
+  std::atomic<std::uint64_t> mission_heartbeat_{0};
+  std::atomic<bool> finished_{false};
+  std::optional<Error> ingest_error_;
+  std::string ingest_warning_;   // written by the ingest thread only
+  std::string mission_warning_;  // written by the mission thread only
+  std::thread ingest_thread_;
+  std::thread mission_thread_;
+};
+
+}  // namespace sylva
