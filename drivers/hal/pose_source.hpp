@@ -47,7 +47,8 @@ class PoseSource {
   virtual Result<PoseBatch> receive(std::span<StampedPose> odometry, PoseGraphUpdate& graph,
                                     StampNs timeout_ns) = 0;
 
-  [[nodiscard]] virtual PoseSourceCounters counters() const noexcept = 0;
+  /// Named apart from LidarSource::counters() so one class may implement both interfaces.
+  [[nodiscard]] virtual PoseSourceCounters pose_counters() const noexcept = 0;
 };
 
 }  // namespace sylva::hal

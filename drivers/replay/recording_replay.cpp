@@ -95,7 +95,9 @@ class RecordingReplay::Poses final : public hal::PoseSource {
     batch.ended = replay_.ended_;
     return batch;
   }
-  [[nodiscard]] hal::PoseSourceCounters counters() const noexcept override { return counters_; }
+  [[nodiscard]] hal::PoseSourceCounters pose_counters() const noexcept override {
+    return counters_;
+  }
 
  private:
   RecordingReplay& replay_;

@@ -429,18 +429,6 @@ const std::vector<Field>& schema() {
     s.push_back(integer("scheduler", "payload_queue_depth",
                         SYLVA_AT(runtime.scheduler.payload_queue_depth), 1, 1024,
                         "payloads waiting for the payload worker"));
-    // [memory]
-    s.push_back(real("memory", "memory_budget_mb", SYLVA_AT(runtime.memory.memory_budget_mb), 16.0,
-                     kBig, "every buffer is sized at start-up and must fit in this"));
-    s.push_back(integer("memory", "scan_slots", SYLVA_AT(runtime.memory.scan_slots), 2, 65'536,
-                        "revolutions buffered between ingest and accumulator"));
-    s.push_back(integer("memory", "max_points_per_scan",
-                        SYLVA_AT(runtime.memory.max_points_per_scan), 1024, 10'000'000,
-                        "capacity of one revolution"));
-    s.push_back(integer("memory", "packet_slots", SYLVA_AT(runtime.memory.packet_slots), 16,
-                        1'048'576, "UDP packets buffered before decoding"));
-    s.push_back(boolean("memory", "lock_memory", SYLVA_AT(runtime.memory.lock_memory),
-                        "mlockall and pre-fault at start-up"));
     s.push_back(real("scheduler", "recover_below_fraction",
                      SYLVA_AT(runtime.scheduler.recover_below_fraction), 0.0, 1.0,
                      "step back down the ladder when a payload took less than this share"));
@@ -460,6 +448,18 @@ const std::vector<Field>& schema() {
     s.push_back(integer("scheduler", "fault_payload_count",
                         SYLVA_AT(runtime.scheduler.fault_payload_count), 0, 100'000'000,
                         "TEST ONLY: payloads the fault lasts; 0 = to the end"));
+    // [memory]
+    s.push_back(real("memory", "memory_budget_mb", SYLVA_AT(runtime.memory.memory_budget_mb), 16.0,
+                     kBig, "every buffer is sized at start-up and must fit in this"));
+    s.push_back(integer("memory", "scan_slots", SYLVA_AT(runtime.memory.scan_slots), 2, 65'536,
+                        "revolutions buffered between ingest and accumulator"));
+    s.push_back(integer("memory", "max_points_per_scan",
+                        SYLVA_AT(runtime.memory.max_points_per_scan), 1024, 10'000'000,
+                        "capacity of one revolution"));
+    s.push_back(integer("memory", "packet_slots", SYLVA_AT(runtime.memory.packet_slots), 16,
+                        1'048'576, "UDP packets buffered before decoding"));
+    s.push_back(boolean("memory", "lock_memory", SYLVA_AT(runtime.memory.lock_memory),
+                        "mlockall and pre-fault at start-up"));
     s.push_back(integer("memory", "graph_slots", SYLVA_AT(runtime.memory.graph_slots), 1, 1024,
                         "pose-graph updates buffered between ingest and mission"));
     s.push_back(integer("memory", "max_keyframes", SYLVA_AT(runtime.memory.max_keyframes), 16,

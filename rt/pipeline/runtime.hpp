@@ -139,6 +139,7 @@ class Runtime {
   Status join();
 
   [[nodiscard]] Mission& mission() noexcept { return mission_; }
+  [[nodiscard]] const Mission& mission() const noexcept { return mission_; }
   [[nodiscard]] const RunReport& report() const noexcept { return report_; }
 
  private:

@@ -1,0 +1,455 @@
+// `sylva run` (the daemon) and `sylva bench deadline` (the deadline-and-memory harness): both
+// drive the Runtime's threads from HAL back-ends chosen by the configuration ([sources]). The
+// replay back-end plays a recording at --speed; the live back-ends (UDP LiDAR, pose socket) are
+// the drivers' (issue 7) and plug in at make_sources().
+//
+// Signals: the first SIGTERM or SIGINT stops ingest; what is queued is processed, Mission::finish()
+// runs and the outputs Mission::write_outputs writes are written, then exit 0. A second one exits
+// at once (status 143). Under systemd (Type=notify) READY=1 follows start-up, WATCHDOG=1 is sent
+// only while both workers make progress, STOPPING=1 precedes the final flush.
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include "drivers/hal/steady_clock.hpp"
+#include "drivers/replay/recording_replay.hpp"
+#include "rt/app/cli.hpp"
+#include "rt/pipeline/runtime.hpp"
+#include "rt/process_stats.hpp"
+#include "rt/sd_notify.hpp"
+#include "rt/thread_setup.hpp"
+
+namespace sylva::cli {
+namespace {
+
+std::atomic<int> g_signals{0};
+
+extern "C" void on_stop_signal(int) {
+  // Async-signal-safe: an atomic and _exit only.
+  if (g_signals.fetch_add(1, std::memory_order_relaxed) >= 1) _exit(128 + SIGTERM);
+}
+
+void install_signal_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGINT, &action, nullptr);
+}
+
+struct RunArgs {
+  std::string config;
+  std::string replay;
+  double speed = -1.0;  // < 0: the configuration's sources.replay_speed
+  std::string out;
+  std::string bench_json;
+  bool check = false;
+  bool quiet = false;
+};
+
+struct RunOutcome {
+  int exit_status = kExitOk;
+  double wall_s = 0.0;
+  double speed = 1.0;
+  double recording_s = 0.0;
+  rt::ProcessStats process{};
+  std::string recording;
+};
+
+/// The sources the configuration names. Only the replay back-end exists in this build.
+Status make_sources(const SylvaConfig& config, const RunArgs& args, hal::Clock& clock,
+                    replay::RecordingReplay& replay, double& speed, std::string& path) {
+  path = args.replay.empty() ? config.runtime.sources.replay_path : args.replay;
+  speed = args.speed >= 0.0 ? args.speed : config.runtime.sources.replay_speed;
+  if (args.replay.empty() && config.runtime.sources.backend == SourceBackend::kLive) {
+    return fail(ErrorCode::kUnsupported,
+                "sources.backend = \"live\": the live LiDAR and pose back-ends are not in this "
+                "build yet (issue 7); use --replay REC.mcap or sources.backend = \"replay\"");
+  }
+  if (path.empty()) {
+    return fail(ErrorCode::kConfig,
+                "sources.backend = \"replay\" needs a recording: --replay REC.mcap or "
+                "sources.replay_path");
+  }
+  replay::ReplayOptions options;
+  options.speed = speed;
+  return replay.open(path, clock, options);
+}
+
+RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
+                      const SylvaConfig& config) {
+  RunOutcome outcome;
+  hal::SteadyClock clock;
+  replay::RecordingReplay replay;
+  if (auto s = make_sources(config, args, clock, replay, outcome.speed, outcome.recording); !s) {
+    std::cerr << who << ": " << s.error().describe() << "\n";
+    outcome.exit_status = kExitUsage;
+    return outcome;
+  }
+  RuntimeOptions options;
+  options.lockstep = replay.lockstep();
+  options.sensor_model = replay.sensor_model();
+  options.calibration_csv = replay.calibration_csv();
+  if (auto s = runtime.configure(config, options, replay.lidar(), replay.poses(), clock); !s) {
+    std::cerr << who << ": " << s.error().describe() << "\n";
+    outcome.exit_status = s.error().code == ErrorCode::kCapacity ? kExitUsage : kExitFailure;
+    return outcome;
+  }
+  if (config.runtime.memory.lock_memory) {
+    if (auto s = rt::lock_process_memory(); !s) {
+      std::cerr << who << ": warning: " << s.error().message << "\n";
+    }
+  }
+  install_signal_handlers();
+  rt::SystemdNotifier notifier;
+  const auto start = std::chrono::steady_clock::now();
+  if (auto s = runtime.start(); !s) {
+    std::cerr << who << ": " << s.error().describe() << "\n";
+    outcome.exit_status = kExitFailure;
+    return outcome;
+  }
+  (void)notifier.notify("READY=1\nSTATUS=processing " + outcome.recording);
+  // Supervisor: signals, and the watchdog only while both workers make progress.
+  const auto watchdog_period =
+      std::chrono::microseconds(std::max<std::uint64_t>(notifier.watchdog_usec() / 2, 100'000));
+  auto next_watchdog = std::chrono::steady_clock::now();
+  std::uint64_t last_ingest = runtime.ingest_heartbeat(),
+                last_mission = runtime.mission_heartbeat();
+  bool stop_sent = false;
+  while (!runtime.finished()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (!stop_sent && g_signals.load(std::memory_order_relaxed) > 0) {
+      stop_sent = true;
+      std::fprintf(stderr, "%s: stop requested: finishing the queued data and the outputs\n", who);
+      (void)notifier.notify("STOPPING=1\nSTATUS=finishing the mission");
+      runtime.request_stop();
+    }
+    if (notifier.watchdog_usec() > 0 && std::chrono::steady_clock::now() >= next_watchdog) {
+      next_watchdog += watchdog_period;
+      const std::uint64_t ingest = runtime.ingest_heartbeat();
+      const std::uint64_t mission = runtime.mission_heartbeat();
+      const bool ingest_alive = ingest != last_ingest || runtime.ingest_done();
+      if (ingest_alive && mission != last_mission) (void)notifier.notify("WATCHDOG=1");
+      last_ingest = ingest;
+      last_mission = mission;
+    }
+  }
+  const Status joined = runtime.join();
+  outcome.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  outcome.process = rt::read_process_stats();
+  outcome.recording_s =
+      to_seconds(replay.report().last_log_time_ns - replay.report().first_log_time_ns);
+  (void)notifier.notify("STOPPING=1\nSTATUS=writing the outputs");
+  if (!joined) {
+    std::cerr << who << ": " << joined.error().describe() << "\n";
+    outcome.exit_status = kExitFailure;
+  }
+  if (replay.report().truncated) {
+    std::cerr << who << ": warning: the recording is " << replay.report().truncation
+              << "; processed everything before it\n";
+  }
+  if (!runtime.report().thread_warnings.empty()) {
+    std::cerr << who << ": warning: " << runtime.report().thread_warnings << "\n";
+  }
+  if (!args.out.empty()) {
+    if (auto s = runtime.mission().write_outputs(args.out); !s) {
+      std::cerr << who << ": " << s.error().describe() << "\n";
+      outcome.exit_status = kExitFailure;
+    }
+  }
+  return outcome;
+}
+
+std::uint32_t reconstructed_trees(const Mission& mission) {
+  std::uint32_t n = 0;
+  for (const TreeRecord& t : mission.trees().trees()) {
+    if (t.alive && t.id < mission.results().size() && mission.results()[t.id].reconstructed) ++n;
+  }
+  return n;
+}
+
+std::uint32_t alive_trees(const Mission& mission) {
+  std::uint32_t n = 0;
+  for (const TreeRecord& t : mission.trees().trees()) n += t.alive ? 1U : 0U;
+  return n;
+}
+
+void print_run_summary(const char* who, const RunOutcome& o, const Runtime& runtime) {
+  const RunReport& r = runtime.report();
+  std::printf(
+      "%s: %s at speed %g: %llu packets (%llu bad, %llu lost), %llu scans (%llu dropped), %llu "
+      "payloads, %u trees (%u reconstructed) in %.1f s\n",
+      who, o.recording.c_str(), o.speed, static_cast<unsigned long long>(r.packets),
+      static_cast<unsigned long long>(r.bad_packets),
+      static_cast<unsigned long long>(r.lost_packets), static_cast<unsigned long long>(r.scans),
+      static_cast<unsigned long long>(r.scans_dropped_no_slot + r.scans_dropped_by_ladder),
+      static_cast<unsigned long long>(r.payloads), alive_trees(runtime.mission()),
+      reconstructed_trees(runtime.mission()), o.wall_s);
+  std::printf(
+      "  scheduler: %llu deadline misses, highest step %s, %llu payloads dropped; payload latency "
+      "p50 %.3f s p99 %.3f s\n",
+      static_cast<unsigned long long>(r.deadline_misses), rt::to_string(r.highest_level),
+      static_cast<unsigned long long>(r.payloads_dropped), r.payload_latency.p50_ms / 1e3,
+      r.payload_latency.p99_ms / 1e3);
+}
+
+int run_run(const RunArgs& args) {
+  auto config = load_config_or_default(args.config);
+  if (!config) {
+    std::cerr << "sylva run: " << config.error().describe() << "\n";
+    return kExitUsage;
+  }
+  RunArgs a = args;
+  if (a.out.empty()) a.out = config->drivers.output.state_directory;
+  Runtime runtime;
+  const RunOutcome outcome = run_daemon("sylva run", a, runtime, *config);
+  if (outcome.exit_status == kExitUsage) return outcome.exit_status;
+  print_run_summary("sylva run", outcome, runtime);
+  std::printf("  wrote %s/{trees.csv, stem_curve.csv, terrain.csv, timings.json}\n", a.out.c_str());
+  return outcome.exit_status;
+}
+
+// --- The harness ------------------------------------------------------------------------------
+
+std::string num(double v, int digits = 3) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", digits, v);
+  return buffer;
+}
+
+std::string latency_json(const rt::LatencySummary& s) {
+  return "{\"count\": " + std::to_string(s.count) + ", \"p50_ms\": " + num(s.p50_ms) +
+         ", \"p95_ms\": " + num(s.p95_ms) + ", \"p99_ms\": " + num(s.p99_ms) +
+         ", \"max_ms\": " + num(s.max_ms) + ", \"mean_ms\": " + num(s.mean_ms) + "}";
+}
+
+struct Check {
+  std::string name;
+  double value = 0.0;
+  double budget = 0.0;
+  bool ok = true;
+};
+
+std::vector<Check> budget_checks(const BudgetConfig& b, const RunReport& r, const RunOutcome& o) {
+  std::vector<Check> checks;
+  const auto add = [&](const char* name, double value, double budget) {
+    if (budget < 0.0) return;
+    checks.push_back({name, value, budget, value <= budget});
+  };
+  add("payload_latency_p50_s", r.payload_latency.p50_ms / 1e3, b.payload_latency_p50_s);
+  add("payload_latency_p99_s", r.payload_latency.p99_ms / 1e3, b.payload_latency_p99_s);
+  add("final_reconstruction_s", r.final_reconstruction_s, b.final_reconstruction_s);
+  add("peak_rss_mb", o.process.peak_rss_mb, b.peak_rss_mb);
+  add("deadline_misses", static_cast<double>(r.deadline_misses),
+      static_cast<double>(b.max_deadline_misses));
+  add("dropped_scans", static_cast<double>(r.scans_dropped_no_slot),
+      static_cast<double>(b.max_dropped_scans));
+  add("ingest_allocations", static_cast<double>(r.ingest_allocations),
+      static_cast<double>(b.max_ingest_allocations));
+  add("pipeline_allocations", static_cast<double>(r.pipeline_allocations),
+      static_cast<double>(b.max_pipeline_allocations));
+  return checks;
+}
+
+std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaConfig& config,
+                       const std::vector<Check>& checks) {
+  const RunReport& r = runtime.report();
+  const double cpu_s = o.process.user_cpu_s + o.process.system_cpu_s;
+  std::ostringstream j;
+  j << "{\n  \"recording\": \"" << o.recording << "\",\n  \"speed\": " << o.speed
+    << ",\n  \"recording_s\": " << num(o.recording_s, 2) << ",\n  \"wall_s\": " << num(o.wall_s, 2)
+    << ",\n  \"cpu_s\": " << num(cpu_s, 2)
+    << ",\n  \"cpu_cores_average\": " << num(o.wall_s > 0 ? cpu_s / o.wall_s : 0.0, 3)
+    << ",\n  \"peak_rss_mb\": " << num(o.process.peak_rss_mb, 1)
+    << ",\n  \"memory_budget_mb\": " << num(config.runtime.memory.memory_budget_mb, 1)
+    << ",\n  \"sized_buffers_mb\": "
+    << num(static_cast<double>(runtime.budget().total_bytes()) / (1024.0 * 1024.0), 1)
+    << ",\n  \"payload_deadline_s\": " << config.runtime.scheduler.payload_deadline_s
+    << ",\n  \"trees\": " << alive_trees(runtime.mission())
+    << ",\n  \"trees_reconstructed\": " << reconstructed_trees(runtime.mission())
+    << ",\n  \"counters\": {\"packets\": " << r.packets << ", \"bad_packets\": " << r.bad_packets
+    << ", \"lost_packets\": " << r.lost_packets << ", \"scans\": " << r.scans
+    << ", \"scans_dropped_ingest\": " << r.scans_dropped_no_slot
+    << ", \"scans_dropped_by_ladder\": " << r.scans_dropped_by_ladder
+    << ", \"scan_points_truncated\": " << r.scan_points_truncated
+    << ", \"odometry_dropped\": " << r.odometry_dropped
+    << ", \"graphs_dropped\": " << r.graphs_dropped << ", \"payloads\": " << r.payloads
+    << ", \"payloads_dropped\": " << r.payloads_dropped
+    << ", \"deadline_misses\": " << r.deadline_misses << "},\n  \"degradation\": {\"highest\": \""
+    << rt::to_string(r.highest_level) << "\", \"steps_up\": {";
+  for (std::size_t i = 1; i < rt::kDegradeLevels; ++i) {
+    j << (i > 1 ? ", " : "") << "\"" << rt::to_string(static_cast<rt::DegradeLevel>(i))
+      << "\": " << r.steps_up[i];
+  }
+  j << "}, \"steps_down\": {";
+  for (std::size_t i = 1; i < rt::kDegradeLevels; ++i) {
+    j << (i > 1 ? ", " : "") << "\"" << rt::to_string(static_cast<rt::DegradeLevel>(i))
+      << "\": " << r.steps_down[i];
+  }
+  j << "}, \"events\": [";
+  for (std::size_t i = 0; i < r.ladder_events.size(); ++i) {
+    const LadderEvent& e = r.ladder_events[i];
+    j << (i ? ", " : "") << "{\"payload\": " << e.payload << ", \"from\": \""
+      << rt::to_string(e.from) << "\", \"to\": \"" << rt::to_string(e.to)
+      << "\", \"latency_s\": " << num(e.latency_s) << "}";
+  }
+  j << "]},\n  \"queues\": {\"event_ring_high_water\": " << r.event_ring_high_water
+    << ", \"event_ring_slots\": " << Runtime::kEventRingSlots
+    << ", \"scan_slots_high_water\": " << r.scan_slots_high_water
+    << ", \"scan_slots\": " << config.runtime.memory.scan_slots
+    << ", \"pending_scans_high_water\": " << r.pending_scans_high_water << "},\n  \"latency\": {"
+    << "\n    \"ingest_batch\": " << latency_json(r.ingest_batch)
+    << ",\n    \"accumulator\": " << latency_json(r.accumulator)
+    << ",\n    \"pose_graph\": " << latency_json(r.pose_graph)
+    << ",\n    \"segmentation\": " << latency_json(r.segmentation)
+    << ",\n    \"tree_manager\": " << latency_json(r.tree_manager)
+    << ",\n    \"terrain\": " << latency_json(r.terrain)
+    << ",\n    \"reconstruction\": " << latency_json(r.reconstruction)
+    << ",\n    \"payload\": " << latency_json(r.payload_latency) << "\n  },\n"
+    << "  \"final_reconstruction_s\": " << num(r.final_reconstruction_s)
+    << ",\n  \"allocations\": {\"hooks_installed\": " << (r.allocation_hooks ? "true" : "false")
+    << ", \"ingest_steady_state\": " << r.ingest_allocations
+    << ", \"pipeline_steady_state\": " << r.pipeline_allocations
+    << ", \"finish\": " << r.finish_allocations << "},\n  \"checks\": [";
+  for (std::size_t i = 0; i < checks.size(); ++i) {
+    j << (i ? ", " : "") << "{\"name\": \"" << checks[i].name
+      << "\", \"value\": " << num(checks[i].value) << ", \"budget\": " << num(checks[i].budget)
+      << ", \"ok\": " << (checks[i].ok ? "true" : "false") << "}";
+  }
+  j << "]\n}\n";
+  return j.str();
+}
+
+std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
+                           const std::vector<Check>& checks) {
+  const RunReport& r = runtime.report();
+  const double cpu_s = o.process.user_cpu_s + o.process.system_cpu_s;
+  std::ostringstream m;
+  m << "# sylva bench deadline: " << o.recording << " at speed " << o.speed << "\n\n"
+    << "Recording " << num(o.recording_s, 1) << " s, wall " << num(o.wall_s, 1) << " s, CPU "
+    << num(cpu_s, 1) << " s (" << num(o.wall_s > 0 ? cpu_s / o.wall_s : 0.0, 2)
+    << " cores on average), peak RSS " << num(o.process.peak_rss_mb, 1) << " MB.\n\n"
+    << "| stage | count | p50 ms | p95 ms | p99 ms | max ms |\n|---|---|---|---|---|---|\n";
+  const auto row = [&](const char* name, const rt::LatencySummary& s) {
+    m << "| " << name << " | " << s.count << " | " << num(s.p50_ms, 2) << " | " << num(s.p95_ms, 2)
+      << " | " << num(s.p99_ms, 2) << " | " << num(s.max_ms, 2) << " |\n";
+  };
+  row("ingest batch", r.ingest_batch);
+  row("accumulator (per scan)", r.accumulator);
+  row("pose graph", r.pose_graph);
+  row("segmentation", r.segmentation);
+  row("tree manager", r.tree_manager);
+  row("terrain", r.terrain);
+  row("reconstruction", r.reconstruction);
+  row("**payload latency**", r.payload_latency);
+  m << "\nMission end -> last reconstruction: " << num(r.final_reconstruction_s) << " s. "
+    << "Deadline misses: " << r.deadline_misses
+    << ". Highest degradation step: " << rt::to_string(r.highest_level) << " (steps up:";
+  for (std::size_t i = 1; i < rt::kDegradeLevels; ++i) m << " " << r.steps_up[i];
+  m << "). Dropped: " << r.scans_dropped_no_slot << " scans at ingest, "
+    << r.scans_dropped_by_ladder << " scans / " << r.payloads_dropped
+    << " payloads by the ladder. Queue high-water: event ring " << r.event_ring_high_water << "/"
+    << Runtime::kEventRingSlots << ", scan slots " << r.scan_slots_high_water << ". Steady-state "
+    << "allocations: ingest " << r.ingest_allocations << ", mission thread "
+    << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)") << ".\n\n";
+  if (!checks.empty()) {
+    m << "| budget | value | limit | |\n|---|---|---|---|\n";
+    for (const Check& c : checks) {
+      m << "| " << c.name << " | " << num(c.value) << " | " << num(c.budget) << " | "
+        << (c.ok ? "ok" : "**over**") << " |\n";
+    }
+  }
+  return m.str();
+}
+
+Status write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::trunc);
+  out << text;
+  if (!out) return fail(ErrorCode::kIo, path + ": cannot write");
+  return {};
+}
+
+int run_bench_deadline(const RunArgs& args) {
+  auto config = load_config_or_default(args.config);
+  if (!config) {
+    std::cerr << "sylva bench deadline: " << config.error().describe() << "\n";
+    return kExitUsage;
+  }
+  Runtime runtime;
+  const RunOutcome outcome = run_daemon("sylva bench deadline", args, runtime, *config);
+  if (outcome.exit_status == kExitUsage) return outcome.exit_status;
+  print_run_summary("sylva bench deadline", outcome, runtime);
+  const std::vector<Check> checks =
+      budget_checks(config->runtime.budgets, runtime.report(), outcome);
+  std::string md_path = args.bench_json;
+  if (md_path.size() > 5 && md_path.substr(md_path.size() - 5) == ".json") {
+    md_path.resize(md_path.size() - 5);
+  }
+  md_path += ".md";
+  for (const auto& [path, text] :
+       {std::pair{args.bench_json, bench_json(outcome, runtime, *config, checks)},
+        std::pair{md_path, bench_markdown(outcome, runtime, checks)}}) {
+    if (auto s = write_text(path, text); !s) {
+      std::cerr << "sylva bench deadline: " << s.error().describe() << "\n";
+      return kExitFailure;
+    }
+  }
+  std::printf("  wrote %s and %s\n", args.bench_json.c_str(), md_path.c_str());
+  int status = outcome.exit_status;
+  for (const Check& c : checks) {
+    if (c.ok) continue;
+    std::printf("  budget broken: %s = %s, budget %s\n", c.name.c_str(), num(c.value).c_str(),
+                num(c.budget).c_str());
+    if (args.check && status == kExitOk) status = kExitFailure;
+  }
+  return status;
+}
+
+void add_run_commands(CLI::App& app, CliState& state) {
+  static RunArgs run;
+  auto* cmd = app.add_subcommand(
+      "run",
+      "The daemon: the pipeline's threads fed by the configured back-ends ([sources]); with\n"
+      "--replay a recording played at --speed (1 = real time, 0 = lockstep). SIGTERM finishes the\n"
+      "queued data and writes trees.csv, stem_curve.csv, terrain.csv and timings.json to --out");
+  cmd->add_option("--config", run.config, "configuration file (default: the embedded one)");
+  cmd->add_option("--replay", run.replay, "recording (MCAP) to replay instead of live sensors");
+  cmd->add_option("--speed", run.speed, "replay speed: 1 = real time, S = S x, 0 = lockstep")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--out", run.out, "output folder (default: output.state_directory)");
+  cmd->callback([&state] { state.exit_status = run_run(run); });
+
+  static RunArgs bench;
+  auto* b = app.add_subcommand("bench", "Benchmarks of the daemon path");
+  b->require_subcommand(1);
+  auto* deadline = b->add_subcommand(
+      "deadline",
+      "Run the daemon path on a recording and write per-stage latencies, payload latency, "
+      "deadline\n"
+      "misses and degradation steps, drops, queue high-water marks, peak RSS, steady-state\n"
+      "allocations and CPU use as JSON (--out) and Markdown (same name, .md)");
+  deadline->add_option("--recording", bench.replay, "recording (MCAP)")->required();
+  deadline->add_option("--speed", bench.speed, "replay speed (default 1 = real time; 0 = lockstep)")
+      ->check(CLI::NonNegativeNumber);
+  deadline->add_option("--out", bench.bench_json, "BENCH.json")->required();
+  deadline->add_option("--config", bench.config, "configuration file (default: the embedded one)");
+  deadline->add_option("--outputs", bench.out, "also write the tree outputs to this folder");
+  deadline->add_flag("--check", bench.check, "exit 1 when a budget of [budgets] is broken");
+  deadline->callback([&state] {
+    if (bench.speed < 0.0) bench.speed = 1.0;
+    state.exit_status = run_bench_deadline(bench);
+  });
+}
+
+}  // namespace
+
+SYLVA_REGISTER_COMMAND(60, add_run_commands);
+
+}  // namespace sylva::cli

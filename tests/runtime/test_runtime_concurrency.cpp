@@ -1,0 +1,85 @@
+// The runtime's thread hand-over under TSan: ingest and mission threads exchanging scan slots,
+// odometry and pose-graph slots over the SPSC rings, in lockstep (nothing may be lost) and
+// free-running against a real clock at 20x (drops allowed, but every scan is accounted for).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "drivers/hal/steady_clock.hpp"
+#include "rt/pipeline/runtime.hpp"
+#include "tests/runtime/synthetic_source.hpp"
+
+namespace sylva {
+namespace {
+
+SylvaConfig small_config() {
+  SylvaConfig config;
+  config.runtime.memory.lock_memory = false;
+  config.runtime.memory.scan_slots = 4;  // few slots: the rings wrap many times
+  config.runtime.memory.packet_slots = 64;
+  config.runtime.memory.graph_slots = 1;
+  config.runtime.memory.max_keyframes = 256;
+  config.runtime.threads.ingest.priority = 0;
+  config.runtime.threads.payload_worker.priority = 0;
+  config.method.payload.cut = PayloadCut::kTime;
+  config.method.payload.duration_s = 0.5;
+  config.method.payload.voxel_size_m = 0.5;
+  config.method.payload.max_points = 100'000;
+  config.method.global_terrain.max_cells = 1'000'000;
+  return config;
+}
+
+TEST(RuntimeConcurrency, LockstepHandOverLosesNothing) {
+  test::SyntheticSource source(40);
+  source.enable_graph_updates();
+  hal::SteadyClock clock;
+  Runtime runtime;
+  RuntimeOptions options;
+  options.lockstep = true;
+  ASSERT_TRUE(runtime.configure(small_config(), options, source, source, clock));
+  ASSERT_TRUE(runtime.start());
+  ASSERT_TRUE(runtime.join());
+  const RunReport& r = runtime.report();
+  EXPECT_GE(r.scans, 39U);
+  EXPECT_EQ(r.scans_fed, r.scans);
+  EXPECT_EQ(r.graphs_dropped, 0U);
+  EXPECT_EQ(r.odometry_dropped, 0U);
+  EXPECT_EQ(runtime.mission().counters().scans, r.scans);
+  EXPECT_GT(runtime.mission().counters().odometry, 400U);
+  EXPECT_EQ(runtime.mission().counters().pose_graph_updates, 5U);  // at 0 .. 4 s
+  EXPECT_LE(r.scan_slots_high_water, 4U);
+}
+
+TEST(RuntimeConcurrency, RealTimeNeverBlocksAndAccountsForEveryScan) {
+  hal::SteadyClock clock;
+  test::SyntheticSource source(40, &clock, 20.0);
+  Runtime runtime;
+  ASSERT_TRUE(runtime.configure(small_config(), {}, source, source, clock));
+  ASSERT_TRUE(runtime.start());
+  ASSERT_TRUE(runtime.join());
+  const RunReport& r = runtime.report();
+  EXPECT_GE(r.scans, 39U);
+  EXPECT_EQ(r.scans_fed + r.scans_dropped_no_slot + r.scans_dropped_by_ladder, r.scans);
+  EXPECT_EQ(runtime.mission().counters().scans, r.scans_fed);
+}
+
+TEST(RuntimeConcurrency, StopRequestEndsTheMissionCleanly) {
+  test::SyntheticSource source(100'000);  // far longer than the test waits
+  hal::SteadyClock clock;
+  Runtime runtime;
+  RuntimeOptions options;
+  options.lockstep = true;
+  ASSERT_TRUE(runtime.configure(small_config(), options, source, source, clock));
+  ASSERT_TRUE(runtime.start());
+  while (runtime.mission_heartbeat() < 1000 && !runtime.finished()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  runtime.request_stop();
+  ASSERT_TRUE(runtime.join());
+  EXPECT_TRUE(runtime.finished());
+  EXPECT_TRUE(runtime.report().stopped_early);
+}
+
+}  // namespace
+}  // namespace sylva
