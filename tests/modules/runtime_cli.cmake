@@ -1,0 +1,44 @@
+# The daemon's command line: `sylva run` against `sylva process` on the same recording, SIGTERM,
+# the budget check, `sylva bench deadline --check`, the systemd unit. One fixture recording (the
+# `small` scenario, 12 s of walk) is simulated once and shared.
+if(SYLVA_PORTABLE_ONLY)
+  return()
+endif()
+set(RT_F ${CMAKE_CURRENT_SOURCE_DIR}/cli/fixtures/runtime)
+set(RT_WORK ${CMAKE_CURRENT_BINARY_DIR}/runtime_cli)
+set(RT_REC ${RT_WORK}/small/recording.mcap)
+
+add_test(NAME runtime.fixture_recording
+         COMMAND $<TARGET_FILE:sylva> simulate --scenario small --duration-s 12 --threads 2
+                 --out ${RT_WORK}/small)
+set_tests_properties(runtime.fixture_recording PROPERTIES FIXTURES_SETUP rt_recording LABELS "unit;cli")
+
+add_test(NAME runtime.run_equals_process
+         COMMAND ${CMAKE_COMMAND} -DSYLVA=$<TARGET_FILE:sylva> -DRECORDING=${RT_REC}
+                 -DCONFIG=${RT_F}/test.toml -DWORK=${RT_WORK}/equal -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_vs_process.cmake)
+add_test(NAME runtime.sigterm
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sigterm.sh $<TARGET_FILE:sylva> ${RT_REC}
+                 ${RT_F}/test.toml ${RT_WORK}/sigterm)
+add_test(NAME runtime.budget_too_small
+         COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;run;--config;${RT_F}/tiny_budget.toml;--replay;${RT_REC};--out;${RT_WORK}/tiny"
+                 -DEXPECT_STATUS=2
+                 "-DEXPECT_OUTPUT=memory.memory_budget_mb: the buffers need [0-9.]+ MB but the budget is 16.0 MB.*scan slots \\(64 x 131072 points x 24 B\\): 192.0 MB"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+add_test(NAME runtime.bench_check_fails_on_a_broken_budget
+         COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;bench;deadline;--recording;${RT_REC};--speed;0;--config;${RT_F}/rss_budget.toml;--out;${RT_WORK}/bench.json;--check"
+                 -DEXPECT_STATUS=1 "-DEXPECT_OUTPUT=budget broken: peak_rss_mb = [0-9.]+, budget 1.000.*|wrote .*bench.json.*budget broken: peak_rss_mb"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+set_tests_properties(runtime.run_equals_process runtime.sigterm runtime.budget_too_small
+                     runtime.bench_check_fails_on_a_broken_budget
+                     PROPERTIES FIXTURES_REQUIRED rt_recording LABELS "unit;cli")
+add_test(NAME runtime.live_backend_not_built
+         COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;run;--config;${RT_F}/live.toml"
+                 -DEXPECT_STATUS=2 "-DEXPECT_OUTPUT=live LiDAR and pose back-ends are not in this build yet"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+add_test(NAME runtime.systemd_unit_verifies
+         COMMAND ${CMAKE_COMMAND} -DUNIT=${PROJECT_SOURCE_DIR}/config/systemd/sylva.service
+                 -DSYLVA=$<TARGET_FILE:sylva> -DWORK=${RT_WORK}/systemd
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/systemd_verify.cmake)
+set_tests_properties(runtime.live_backend_not_built runtime.systemd_unit_verifies
+                     PROPERTIES LABELS "unit;cli")
+set_tests_properties(runtime.systemd_unit_verifies PROPERTIES SKIP_RETURN_CODE 77)
