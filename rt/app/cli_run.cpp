@@ -51,7 +51,7 @@ struct RunArgs {
   std::string out;
   std::string bench_json;
   bool check = false;
-  bool quiet = false;
+  bool reconstruct_all = false;
 };
 
 struct RunOutcome {
@@ -86,6 +86,7 @@ Status make_sources(const SylvaConfig& config, const RunArgs& args, hal::Clock& 
 RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
                       const SylvaConfig& config) {
   RunOutcome outcome;
+  install_signal_handlers();  // first: a stop during start-up is a stop, not a kill
   hal::SteadyClock clock;
   replay::RecordingReplay replay;
   if (auto s = make_sources(config, args, clock, replay, outcome.speed, outcome.recording); !s) {
@@ -94,6 +95,7 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
     return outcome;
   }
   RuntimeOptions options;
+  options.mission.reconstruct_all_at_end = args.reconstruct_all;
   options.lockstep = replay.lockstep();
   options.sensor_model = replay.sensor_model();
   options.calibration_csv = replay.calibration_csv();
@@ -107,7 +109,6 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
       std::cerr << who << ": warning: " << s.error().message << "\n";
     }
   }
-  install_signal_handlers();
   rt::SystemdNotifier notifier;
   const auto start = std::chrono::steady_clock::now();
   if (auto s = runtime.start(); !s) {
@@ -424,6 +425,8 @@ void add_run_commands(CLI::App& app, CliState& state) {
   cmd->add_option("--speed", run.speed, "replay speed: 1 = real time, S = S x, 0 = lockstep")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--out", run.out, "output folder (default: output.state_directory)");
+  cmd->add_flag("--reconstruct-all", run.reconstruct_all,
+                "at the end, reconstruct every tree even without the coverage criteria");
   cmd->callback([&state] { state.exit_status = run_run(run); });
 
   static RunArgs bench;

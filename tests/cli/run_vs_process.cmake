@@ -1,14 +1,14 @@
 # `sylva run --replay REC --speed 0` (the daemon's threads, lockstep) must give the same trees as
-# `sylva process --recording REC`: trees.csv, stem_curve.csv and terrain.csv byte for byte (the
+# `sylva process --recording REC` (both with --reconstruct-all, so the stems are compared too): trees.csv, stem_curve.csv and terrain.csv byte for byte (the
 # tolerance in lockstep is zero: same messages in the same order into the same Mission).
 #   cmake -DSYLVA=<sylva> -DRECORDING=<mcap> -DCONFIG=<toml> -DWORK=<dir> -P run_vs_process.cmake
 file(REMOVE_RECURSE ${WORK})
-execute_process(COMMAND ${SYLVA} process --recording ${RECORDING} --config ${CONFIG} --out ${WORK}/process
+execute_process(COMMAND ${SYLVA} process --recording ${RECORDING} --config ${CONFIG} --reconstruct-all --out ${WORK}/process
                 RESULT_VARIABLE s1 OUTPUT_VARIABLE o1 ERROR_VARIABLE e1)
 if(NOT s1 EQUAL 0)
   message(FATAL_ERROR "sylva process failed (${s1}):\n${o1}${e1}")
 endif()
-execute_process(COMMAND ${SYLVA} run --replay ${RECORDING} --speed 0 --config ${CONFIG} --out ${WORK}/run
+execute_process(COMMAND ${SYLVA} run --replay ${RECORDING} --speed 0 --config ${CONFIG} --reconstruct-all --out ${WORK}/run
                 RESULT_VARIABLE s2 OUTPUT_VARIABLE o2 ERROR_VARIABLE e2)
 if(NOT s2 EQUAL 0)
   message(FATAL_ERROR "sylva run failed (${s2}):\n${o2}${e2}")
@@ -28,4 +28,9 @@ list(LENGTH rows n)
 if(n LESS 2)
   message(FATAL_ERROR "no tree in trees.csv: the fixture recording is too short to test anything")
 endif()
-message(STATUS "ok: ${n} rows identical\n${o1}\n${o2}")
+file(STRINGS ${WORK}/run/stem_curve.csv curve_rows)
+list(LENGTH curve_rows m)
+if(m LESS 2)
+  message(FATAL_ERROR "no stem curve row: nothing reconstructed, the comparison would be vacuous")
+endif()
+message(STATUS "ok: ${n} tree rows and ${m} stem-curve rows identical\n${o1}\n${o2}")
