@@ -97,5 +97,28 @@ run() {  # run CMD...: prints the command and its output as a Markdown code bloc
       echo
     fi
   done
+  echo "## The daemon path: sylva bench deadline"
+  echo
+  echo "The simulated recordings above replayed through \`sylva run\`'s threads at"
+  echo "${SYLVA_DOCS_DEADLINE_SPEED:-1}x real time (docs/RUNTIME.md explains each figure). Threads at"
+  echo "normal priority and no mlockall, so that the run does not starve a shared machine."
+  echo
+  if "$SYLVA" bench deadline --help >/dev/null 2>&1; then
+    printf 'config_version = 1\n[memory]\nlock_memory = false\n[threads.ingest]\npriority = 0\n[threads.payload_worker]\npriority = 0\n' \
+      > "$OUT/deadline.toml"
+    for sc in ${SYLVA_DOCS_SCENARIOS:-conifer mixed deciduous}; do
+      rec="$OUT/sim-$sc/recording.mcap"
+      [ -f "$rec" ] || continue
+      echo "### $sc"
+      echo
+      run "$SYLVA" bench deadline --recording "$rec" --speed "${SYLVA_DOCS_DEADLINE_SPEED:-1}" \
+        --config "$OUT/deadline.toml" --out "$OUT/deadline-$sc.json"
+      echo
+      [ -f "$OUT/deadline-$sc.md" ] && sed -e '1d' "$OUT/deadline-$sc.md"
+      echo
+    done
+  else
+    echo "(not available in this build)"
+  fi
 } > docs/PERFORMANCE.md
 echo "regenerate_docs: wrote docs/RESULTS.md and docs/PERFORMANCE.md"

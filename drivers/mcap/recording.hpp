@@ -176,6 +176,9 @@ class RecordingReader {
   /// kLogTime, an error met by the scan at open() is returned after every message before it.
   Result<std::optional<RecordingMessage>> next();
 
+  /// Sizes the pose-graph keyframe buffer up front, so that next() allocates nothing for updates
+  /// of up to `count` keyframes (the runtime's replay calls this with memory.max_keyframes).
+  void reserve_keyframes(std::size_t count) { keyframes_.reserve(count); }
   /// The "sensor_calibration" metadata record.
   Result<SensorCalibration> sensor_calibration();
   /// The "scenario" metadata record.

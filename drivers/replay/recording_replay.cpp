@@ -121,6 +121,7 @@ Status RecordingReplay::open(const std::string& path, hal::Clock& clock,
   clock_ = &clock;
   options_ = options;
   if (auto s = reader_.open(path); !s) return s;
+  reader_.reserve_keyframes(options.max_keyframes);
   // Metadata first: reading it may move the reader's window, which the current message points into.
   std::string calibration_model;
   if (auto calibration = reader_.sensor_calibration(); calibration) {
@@ -198,7 +199,7 @@ bool RecordingReplay::wait_due(StampNs timeout_ns) {
   const StampNs now = clock_->now_ns();
   if (now >= due) return true;
   if (timeout_ns <= 0) return false;
-  const StampNs until = std::min(due, now + timeout_ns);
+  const StampNs until = std::min(due + options_.batch_window_ns, now + timeout_ns);
   clock_->sleep_until_ns(until);
   return clock_->now_ns() >= due;
 }

@@ -26,6 +26,10 @@ namespace sylva::replay {
 
 struct ReplayOptions {
   double speed = 1.0;  ///< 1 = real time, S = S times faster, 0 = lockstep (as fast as consumed)
+  std::size_t max_keyframes = 16'384;  ///< pose-graph updates up to this size allocate nothing
+  /// A paced receive() that has to wait sleeps this much past the first due message, so that one
+  /// wake-up hands out a batch (as a socket's batched receive would) instead of one packet.
+  StampNs batch_window_ns = 2'000'000;
 };
 
 /// How the replay ended (for the run report).

@@ -80,6 +80,7 @@ Status make_sources(const SylvaConfig& config, const RunArgs& args, hal::Clock& 
   }
   replay::ReplayOptions options;
   options.speed = speed;
+  options.max_keyframes = config.runtime.memory.max_keyframes;
   return replay.open(path, clock, options);
 }
 
