@@ -99,8 +99,8 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
                   " cells x 4 B)",
               std::uint64_t{method.global_terrain.max_cells} * 4);
   if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
-  if (m.scan_slots > 65'536 || m.graph_slots + 1 > 1024) {
-    return fail(ErrorCode::kConfig, "memory.scan_slots <= 65536 and memory.graph_slots <= 1023");
+  if (m.scan_slots > 65'536 || m.graph_slots > 1024) {
+    return fail(ErrorCode::kConfig, "memory.scan_slots <= 65536 and memory.graph_slots <= 1024");
   }
 
   if (auto s = mission_.configure(config, options.mission); !s) return s;
