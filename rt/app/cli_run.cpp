@@ -284,6 +284,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ", \"odometry_dropped\": " << r.odometry_dropped
     << ", \"graphs_dropped\": " << r.graphs_dropped << ", \"payloads\": " << r.payloads
     << ", \"payloads_dropped\": " << r.payloads_dropped
+    << ", \"overflow_drops\": " << r.overflow_drops
     << ", \"deadline_misses\": " << r.deadline_misses << "},\n  \"degradation\": {\"highest\": \""
     << rt::to_string(r.highest_level) << "\", \"steps_up\": {";
   for (std::size_t i = 1; i < rt::kDegradeLevels; ++i) {
@@ -310,6 +311,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << "\n    \"ingest_batch\": " << latency_json(r.ingest_batch)
     << ",\n    \"accumulator\": " << latency_json(r.accumulator)
     << ",\n    \"pose_graph\": " << latency_json(r.pose_graph)
+    << ",\n    \"payload_assembly\": " << latency_json(r.payload_assembly)
     << ",\n    \"segmentation\": " << latency_json(r.segmentation)
     << ",\n    \"tree_manager\": " << latency_json(r.tree_manager)
     << ",\n    \"terrain\": " << latency_json(r.terrain)
@@ -346,6 +348,7 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
   row("ingest batch", r.ingest_batch);
   row("accumulator (per scan)", r.accumulator);
   row("pose graph", r.pose_graph);
+  row("payload assembly (voxel finish, copy)", r.payload_assembly);
   row("segmentation", r.segmentation);
   row("tree manager", r.tree_manager);
   row("terrain", r.terrain);
@@ -356,9 +359,10 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
     << ". Highest degradation step: " << rt::to_string(r.highest_level) << " (steps up:";
   for (std::size_t i = 1; i < rt::kDegradeLevels; ++i) m << " " << r.steps_up[i];
   m << "). Dropped: " << r.scans_dropped_no_slot << " scans at ingest, "
-    << r.scans_dropped_by_ladder << " scans / " << r.payloads_dropped
-    << " payloads by the ladder. Queue high-water: event ring " << r.event_ring_high_water << "/"
-    << Runtime::kEventRingSlots << ", scan slots " << r.scan_slots_high_water << ". Steady-state "
+    << r.scans_dropped_by_ladder << " scans / " << r.payloads_dropped << " payloads by the ladder ("
+    << r.overflow_drops << " slot-overflow drops). Queue high-water: event ring "
+    << r.event_ring_high_water << "/" << Runtime::kEventRingSlots << ", scan slots "
+    << r.scan_slots_high_water << ". Steady-state "
     << "allocations: ingest " << r.ingest_allocations << ", mission thread "
     << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)") << ".\n\n";
   if (!checks.empty()) {

@@ -128,7 +128,7 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
   for (rt::LatencyRecorder* r : {&ingest_batch_ms_, &accumulator_ms_, &pose_graph_ms_}) {
     r->reserve(kLatencySamples);
   }
-  for (rt::LatencyRecorder* r : {&segmentation_ms_, &tree_manager_ms_, &terrain_ms_,
+  for (rt::LatencyRecorder* r : {&assembly_ms_, &segmentation_ms_, &tree_manager_ms_, &terrain_ms_,
                                  &reconstruction_ms_, &payload_latency_ms_}) {
     r->reserve(kPayloadSamples);
   }
@@ -436,6 +436,14 @@ void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
     if (mission_.timings().size() == before) {
       accumulator_ms_.record(ms_between(t0, clock_->now_ns()));
     } else {
+      // The rest of the call beyond the timed stages: the voxel filter's finish and the payload
+      // copy inside Mission::complete_payload (part of the payload latency, not timed by Mission).
+      double stages_ms = 0.0;
+      for (std::size_t i = before; i < mission_.timings().size(); ++i) {
+        const PayloadTiming& t = mission_.timings()[i];
+        stages_ms += t.segmentation_ms + t.tree_manager_ms + t.terrain_ms + t.reconstruction_ms;
+      }
+      assembly_ms_.record(std::max(0.0, ms_between(t0, clock_->now_ns()) - stages_ms));
       observe_payloads(origin_ns);
     }
   }
@@ -471,6 +479,18 @@ void Runtime::mission_main() {
     const StampNs origin_ns = origin_of(e);
     switch (e.kind) {
       case Event::Kind::kScan: {
+        // Safeguard outside the ladder: when the scan slots are nearly all taken, ingest is about
+        // to drop fresh data; drop the oldest queued scans instead, down to half the slots.
+        const std::size_t in_use = slots_in_use_.load(std::memory_order_relaxed);
+        const std::size_t slots = scan_slots_.size();
+        if (!options_.lockstep && drop_scans_left_ == 0 && in_use * 8 > slots * 7) {
+          drop_scans_left_ = in_use - slots / 2;
+          ++report_.overflow_drops;
+          std::fprintf(stderr,
+                       "sylva: scheduler: %zu of %zu scan slots in use: dropping the oldest %llu "
+                       "queued scans so that ingest loses nothing\n",
+                       in_use, slots, static_cast<unsigned long long>(drop_scans_left_));
+        }
         const std::size_t tail = (pending_head_ + pending_count_) % pending_.size();
         pending_[tail] = e.slot;
         pending_origin_[e.slot] = origin_ns;
@@ -521,6 +541,7 @@ void Runtime::mission_main() {
   report_.ingest_batch = ingest_batch_ms_.summary();
   report_.accumulator = accumulator_ms_.summary();
   report_.pose_graph = pose_graph_ms_.summary();
+  report_.payload_assembly = assembly_ms_.summary();
   report_.segmentation = segmentation_ms_.summary();
   report_.tree_manager = tree_manager_ms_.summary();
   report_.terrain = terrain_ms_.summary();

@@ -70,8 +70,9 @@ struct RunReport {
   // Mission thread.
   std::uint64_t scans_fed = 0;
   std::uint64_t payloads = 0;
-  std::uint64_t payloads_dropped = 0;  ///< by the ladder's last step
-  std::uint64_t scans_dropped_by_ladder = 0;
+  std::uint64_t payloads_dropped = 0;         ///< by the ladder's last step
+  std::uint64_t scans_dropped_by_ladder = 0;  ///< step 4 and the slot safeguard (overflow_drops)
+  std::uint64_t overflow_drops = 0;  ///< times the scan slots were 7/8 full and old scans went
   std::uint64_t deadline_misses = 0;
   std::array<std::uint64_t, rt::kDegradeLevels> steps_up{};
   std::array<std::uint64_t, rt::kDegradeLevels> steps_down{};
@@ -85,6 +86,7 @@ struct RunReport {
   rt::LatencySummary ingest_batch;  ///< decode + assemble one receive() batch
   rt::LatencySummary accumulator;   ///< add_scan without the payload work it triggers
   rt::LatencySummary pose_graph;
+  rt::LatencySummary payload_assembly;  ///< completing add_scan beyond the timed stages
   rt::LatencySummary segmentation;
   rt::LatencySummary tree_manager;
   rt::LatencySummary terrain;
@@ -179,8 +181,8 @@ class Runtime {
   std::size_t timings_seen_ = 0;
   std::uint64_t drop_scans_left_ = 0;
   std::unique_ptr<rt::DegradationLadder> ladder_;
-  rt::LatencyRecorder ingest_batch_ms_, accumulator_ms_, pose_graph_ms_, segmentation_ms_,
-      tree_manager_ms_, terrain_ms_, reconstruction_ms_, payload_latency_ms_;
+  rt::LatencyRecorder ingest_batch_ms_, accumulator_ms_, pose_graph_ms_, assembly_ms_,
+      segmentation_ms_, tree_manager_ms_, terrain_ms_, reconstruction_ms_, payload_latency_ms_;
   RunReport report_{};
   std::atomic<std::size_t> slots_in_use_{0};
   std::atomic<bool> stop_requested_{false};

@@ -1,7 +1,8 @@
 // A synthetic LiDAR + pose source for the runtime tests: real XT32 packets (Xt32Encoder) of a
-// sensor standing in a cylindrical room of radius 6 m, turning at 10 Hz, with odometry at 100 Hz
-// moving slowly along x, and optionally a pose-graph update every second. Everything is due at
-// once (a lockstep source) unless `pace` is given a clock, so the tests need no recording file.
+// sensor standing in a cylindrical room of radius 6 m (every fourth channel), turning at 10 Hz,
+// with odometry at 100 Hz moving slowly along x, and optionally a pose-graph update every second.
+// Everything is due at once (a lockstep source) unless `pace` is given a clock, so the tests need
+// no recording file.
 #pragma once
 
 #include <cstring>
@@ -39,7 +40,9 @@ class SyntheticSource final : public hal::LidarSource, public hal::PoseSource {
       lidar::LidarColumn column;
       column.stamp_ns = column_ns_;
       column.azimuth_deg = azimuth_deg_;
-      for (std::uint32_t c = 0; c < model_.channel_count; ++c) {
+      // Every fourth channel returns: a quarter of a real revolution keeps the tests fast under
+      // the sanitizers while every packet still carries points.
+      for (std::uint32_t c = 0; c < model_.channel_count; c += 4) {
         column.range_m[c][0] = 6.0f;
         column.intensity[c][0] = 100;
       }

@@ -229,7 +229,7 @@ SylvaConfig synthetic_config() {
   config.runtime.threads.reconstruction_worker.priority = 0;
   config.runtime.threads.store.priority = 0;
   config.method.payload.cut = PayloadCut::kTime;
-  config.method.payload.duration_s = 0.5;
+  config.method.payload.duration_s = 0.3;
   config.method.payload.voxel_size_m = 0.25;  // a small payload: the tests are about hand-over
   config.method.payload.max_points = 200'000;
   config.method.global_terrain.max_cells = 1'000'000;
@@ -238,7 +238,7 @@ SylvaConfig synthetic_config() {
 
 TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   SylvaConfig config = synthetic_config();
-  test::SyntheticSource source(30);
+  test::SyntheticSource source(20);
   source.enable_graph_updates();
   hal::ManualClock clock;
   Runtime runtime;
@@ -248,7 +248,7 @@ TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   ASSERT_TRUE(runtime.start());
   ASSERT_TRUE(runtime.join());
   const RunReport& r = runtime.report();
-  EXPECT_GE(r.scans, 29U);
+  EXPECT_GE(r.scans, 19U);
   EXPECT_EQ(r.scans_dropped_no_slot, 0U);
   EXPECT_EQ(r.scans_fed, r.scans);
   EXPECT_EQ(r.bad_packets, 0U);
@@ -256,7 +256,7 @@ TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   EXPECT_EQ(r.graphs_dropped, 0U);
   EXPECT_GE(r.payloads, 5U);
   EXPECT_EQ(r.payloads, runtime.mission().counters().payloads);
-  EXPECT_EQ(runtime.mission().counters().pose_graph_updates, 4U);  // at 0, 1, 2 and 3 s
+  EXPECT_EQ(runtime.mission().counters().pose_graph_updates, 3U);  // at 0, 1 and 2 s
   EXPECT_EQ(r.highest_level, DegradeLevel::kNormal);
   EXPECT_LE(r.scan_slots_high_water, 16U);
   EXPECT_TRUE(r.allocation_hooks);
@@ -273,7 +273,7 @@ TEST(Runtime, FaultInjectionDrivesTheLadderInOrderAndItRecovers) {
   config.runtime.scheduler.fault_delay_ms = 1'000'000.0;
   config.runtime.scheduler.fault_first_payload = 1;
   config.runtime.scheduler.fault_payload_count = 4;
-  test::SyntheticSource source(60);
+  test::SyntheticSource source(40);
   hal::ManualClock clock;
   Runtime runtime;
   RuntimeOptions options;

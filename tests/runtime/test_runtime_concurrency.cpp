@@ -31,7 +31,7 @@ SylvaConfig small_config() {
 }
 
 TEST(RuntimeConcurrency, LockstepHandOverLosesNothing) {
-  test::SyntheticSource source(40);
+  test::SyntheticSource source(20);
   source.enable_graph_updates();
   hal::SteadyClock clock;
   Runtime runtime;
@@ -41,25 +41,25 @@ TEST(RuntimeConcurrency, LockstepHandOverLosesNothing) {
   ASSERT_TRUE(runtime.start());
   ASSERT_TRUE(runtime.join());
   const RunReport& r = runtime.report();
-  EXPECT_GE(r.scans, 39U);
+  EXPECT_GE(r.scans, 19U);
   EXPECT_EQ(r.scans_fed, r.scans);
   EXPECT_EQ(r.graphs_dropped, 0U);
   EXPECT_EQ(r.odometry_dropped, 0U);
   EXPECT_EQ(runtime.mission().counters().scans, r.scans);
-  EXPECT_GT(runtime.mission().counters().odometry, 400U);
-  EXPECT_EQ(runtime.mission().counters().pose_graph_updates, 5U);  // at 0 .. 4 s
+  EXPECT_GT(runtime.mission().counters().odometry, 200U);
+  EXPECT_EQ(runtime.mission().counters().pose_graph_updates, 3U);  // at 0, 1 and 2 s
   EXPECT_LE(r.scan_slots_high_water, 4U);
 }
 
 TEST(RuntimeConcurrency, RealTimeNeverBlocksAndAccountsForEveryScan) {
   hal::SteadyClock clock;
-  test::SyntheticSource source(40, &clock, 20.0);
+  test::SyntheticSource source(20, &clock, 20.0);
   Runtime runtime;
   ASSERT_TRUE(runtime.configure(small_config(), {}, source, source, clock));
   ASSERT_TRUE(runtime.start());
   ASSERT_TRUE(runtime.join());
   const RunReport& r = runtime.report();
-  EXPECT_GE(r.scans, 39U);
+  EXPECT_GE(r.scans, 19U);
   EXPECT_EQ(r.scans_fed + r.scans_dropped_no_slot + r.scans_dropped_by_ladder, r.scans);
   EXPECT_EQ(runtime.mission().counters().scans, r.scans_fed);
 }
@@ -72,7 +72,7 @@ TEST(RuntimeConcurrency, StopRequestEndsTheMissionCleanly) {
   options.lockstep = true;
   ASSERT_TRUE(runtime.configure(small_config(), options, source, source, clock));
   ASSERT_TRUE(runtime.start());
-  while (runtime.mission_heartbeat() < 1000 && !runtime.finished()) {
+  while (runtime.mission_heartbeat() < 50 && !runtime.finished()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   runtime.request_stop();
