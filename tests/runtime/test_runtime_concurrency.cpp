@@ -10,6 +10,16 @@
 #include "rt/pipeline/runtime.hpp"
 #include "tests/runtime/synthetic_source.hpp"
 
+// Mission's global terrain casts rays with Embree, which builds its scenes on TBB worker threads.
+// Neither library is built with TSan, so the synchronisation inside them is invisible to it and
+// it reports races in their allocations; those frames are suppressed, our own code is not.
+extern "C" const char* __tsan_default_suppressions() {
+  return "called_from_lib:libembree3.so.3\n"
+         "called_from_lib:libtbb.so.12\n"
+         "race:libembree3.so.3\n"
+         "race:libtbb.so.12\n";
+}
+
 namespace sylva {
 namespace {
 
