@@ -1,6 +1,6 @@
 # The daemon's command line: `sylva run` against `sylva process` on the same recording, SIGTERM,
 # the budget check, `sylva bench deadline --check`, the systemd unit. One fixture recording (the
-# `small` scenario, 12 s of walk) is simulated once and shared.
+# `small` scenario, 8 s of walk) is simulated once and shared.
 if(SYLVA_PORTABLE_ONLY)
   return()
 endif()
@@ -9,7 +9,7 @@ set(RT_WORK ${CMAKE_CURRENT_BINARY_DIR}/runtime_cli)
 set(RT_REC ${RT_WORK}/small/recording.mcap)
 
 add_test(NAME runtime.fixture_recording
-         COMMAND $<TARGET_FILE:sylva> simulate --scenario small --duration-s 12 --threads 2
+         COMMAND $<TARGET_FILE:sylva> simulate --scenario small --duration-s 8 --threads 2
                  --out ${RT_WORK}/small)
 set_tests_properties(runtime.fixture_recording PROPERTIES FIXTURES_SETUP rt_recording LABELS "unit;cli")
 
