@@ -118,6 +118,8 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
     return outcome;
   }
   (void)notifier.notify("READY=1\nSTATUS=processing " + outcome.recording);
+  std::fprintf(stderr, "%s: running: %s at speed %g\n", who, outcome.recording.c_str(),
+               outcome.speed);
   // Supervisor: signals, and the watchdog only while both workers make progress.
   const auto watchdog_period =
       std::chrono::microseconds(std::max<std::uint64_t>(notifier.watchdog_usec() / 2, 100'000));
