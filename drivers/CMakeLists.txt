@@ -9,5 +9,5 @@ file(GLOB_RECURSE SYLVA_DRIVERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 list(FILTER SYLVA_DRIVERS_SOURCES EXCLUDE REGEX "/drivers/embree/")
 add_library(sylva_drivers STATIC ${SYLVA_DRIVERS_SOURCES})
 target_link_libraries(sylva_drivers PUBLIC sylva_base sylva_hal sylva_embree Eigen3::Eigen PkgConfig::GPIOD
-                      PRIVATE tomlplusplus::tomlplusplus)
+                      PRIVATE tomlplusplus::tomlplusplus GDAL::GDAL SQLite::SQLite3)
 sylva_warnings(sylva_drivers)

@@ -30,6 +30,8 @@ struct OutputConfig {
   std::string crs = "local";  ///< "local" or "EPSG:nnnn"
   std::string live_view_address = "127.0.0.1";
   std::int32_t live_view_port = 8080;
+  bool export_clouds = true;   ///< write trees.las (the segmented points) with the exports
+  double plot_buffer_m = 5.0;  ///< the plot outline: hull of trajectory and trees grown by this
 };
 
 struct DriversConfig {

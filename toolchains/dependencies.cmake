@@ -5,6 +5,8 @@
 #   nanoflann 1.4  -> core/algo/kdtree.hpp
 #   Embree 3       -> drivers/embree/embree_scene.cpp
 #   libgpiod 1.6   -> drivers/gpio/gpiod_chip.cpp
+#   GDAL 3.6       -> drivers/export/gdal_export.cpp
+#   SQLite 3.40    -> drivers/store/tree_store.cpp
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nanoflann REQUIRED)
@@ -17,6 +19,8 @@ if(NOT SYLVA_PORTABLE_ONLY)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
   pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
+  find_package(GDAL 3 REQUIRED)
+  find_package(SQLite3 REQUIRED)
 endif()
 
 if(SYLVA_BUILD_TESTS)

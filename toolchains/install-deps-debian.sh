@@ -14,6 +14,8 @@ packages=(
   libgpiod-dev linux-libc-dev libsystemd-dev
   # configuration and command line
   libtomlplusplus-dev libcli11-dev
+  # exports (GeoPackage, GeoTIFF; ogrinfo/gdalinfo for the tests) and the crash-safe tree store
+  libgdal-dev gdal-bin libsqlite3-dev
   # tests, benchmarks, formatting, sanitizer runtimes
   libgtest-dev libgmock-dev googletest libbenchmark-dev clang-format clang-14 libclang-rt-14-dev
 )

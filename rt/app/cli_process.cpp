@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "rt/app/cli.hpp"
+#include "rt/pipeline/marteloscope_adapter.hpp"
 #include "rt/pipeline/mission.hpp"
 #include "rt/pipeline/recording_input.hpp"
 
@@ -21,6 +22,7 @@ struct ProcessArgs {
   std::string config;
   bool no_realign = false;
   bool reconstruct_all = false;
+  bool no_clouds = false;
 };
 
 void print_summary(const Mission& mission, double seconds) {
@@ -90,6 +92,7 @@ int run_process(const ProcessArgs& args) {
     return kExitFailure;
   }
   const auto start = std::chrono::steady_clock::now();
+  Point3d output_offset_m{};
   if (!args.recording.empty()) {
     // Progress on a terminal only; a log gets the summary lines below.
     const bool tty = isatty(STDERR_FILENO) != 0;
@@ -129,6 +132,7 @@ int run_process(const ProcessArgs& args) {
         static_cast<unsigned long long>(report->non_finite), report->offset_m.x_m,
         report->offset_m.y_m, report->offset_m.z_m,
         static_cast<unsigned long long>(report->payloads));
+    output_offset_m = report->offset_m;
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -136,9 +140,19 @@ int run_process(const ProcessArgs& args) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
     return kExitFailure;
   }
+  ExportOptions export_options;
+  export_options.clouds = config->drivers.output.export_clouds && !args.no_clouds;
+  const exports::Marteloscope model =
+      build_marteloscope(mission_state(mission, output_offset_m), *config, export_options);
+  std::vector<std::string> written;
+  if (auto s = write_exports(model, args.out, &written); !s) {
+    std::cerr << "sylva process: exports: " << s.error().describe() << "\n";
+    return kExitFailure;
+  }
   print_summary(mission, seconds);
-  std::printf("  wrote %s/{trees.csv, stem_curve.csv, terrain.csv, timings.json}\n",
-              args.out.c_str());
+  std::string names = "timings.json";
+  for (const std::string& w : written) names += ", " + w;
+  std::printf("  wrote %s/{%s}\n", args.out.c_str(), names.c_str());
   return kExitOk;
 }
 
@@ -160,6 +174,8 @@ void add_process_command(CLI::App& app, CliState& state) {
       "ignore pose-graph updates in the Tree Manager (the paper's loop-closure ablation)");
   cmd->add_flag("--reconstruct-all", args.reconstruct_all,
                 "at the end, reconstruct every tree even without the coverage criteria");
+  cmd->add_flag("--no-clouds", args.no_clouds,
+                "skip trees.las, the segmented tree points (the largest export)");
   cmd->callback([&state] { state.exit_status = run_process(args); });
 }
 

@@ -488,6 +488,10 @@ const std::vector<Field>& schema() {
                      "address of the live view"));
     s.push_back(integer("output", "live_view_port", SYLVA_AT(drivers.output.live_view_port), 0,
                         65535, "port of the live view; 0 = off"));
+    s.push_back(boolean("output", "export_clouds", SYLVA_AT(drivers.output.export_clouds),
+                        "write trees.las (the segmented tree points) with the exports"));
+    s.push_back(real("output", "plot_buffer_m", SYLVA_AT(drivers.output.plot_buffer_m), 0.0, 1000.0,
+                     "plot outline: hull of the trajectory and trees grown by this"));
     return s;
   }();
   return fields;

@@ -11,7 +11,8 @@
 #   rt/ (but pipeline, app)  core/base/, drivers/hal/ and rt/ only
 #   rt/pipeline/, rt/app/    anything
 #   Embree is included by drivers/embree/ray_scene.cpp alone; libgpiod by drivers/gpio/gpiod_chip.cpp
-#   alone; nanoflann by core/algo/kdtree.hpp alone.
+#   alone; nanoflann by core/algo/kdtree.hpp alone; GDAL by drivers/export/gdal_export.cpp alone;
+#   SQLite by drivers/store/tree_store.cpp alone.
 if(NOT ROOT)
   message(FATAL_ERROR "usage: cmake -DROOT=<dir> -P check_include_rules.cmake")
 endif()
@@ -89,6 +90,13 @@ foreach(rel IN LISTS sources)
       endif()
       if(header STREQUAL "gpiod.h" AND NOT rel STREQUAL "drivers/gpio/gpiod_chip.cpp")
         list(APPEND violations "${where}: only drivers/gpio/gpiod_chip.cpp includes libgpiod")
+      endif()
+      if((header MATCHES "^(gdal|ogr_|cpl_)" OR header MATCHES "^gdal/")
+         AND NOT rel STREQUAL "drivers/export/gdal_export.cpp")
+        list(APPEND violations "${where}: only drivers/export/gdal_export.cpp includes GDAL")
+      endif()
+      if(header MATCHES "^sqlite3" AND NOT rel STREQUAL "drivers/store/tree_store.cpp")
+        list(APPEND violations "${where}: only drivers/store/tree_store.cpp includes SQLite")
       endif()
       if(header MATCHES "^nanoflann" AND NOT rel STREQUAL "core/algo/kdtree.hpp")
         list(APPEND violations "${where}: only core/algo/kdtree.hpp includes nanoflann")
