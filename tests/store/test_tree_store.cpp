@@ -126,7 +126,7 @@ TEST(TreeStore, Crc32KnownValue) {
 TEST(TreeStore, SigkillAtTwentyRandomMomentsLosesNothingAcknowledged) {
   const std::string dir = fresh_dir("kill");
   std::mt19937 rng(20240);
-  std::uniform_int_distribution<int> delay_us(0, 40'000);
+  std::uniform_int_distribution<int> delay_us(0, 30'000);
   std::uint64_t acknowledged = 0;  // indices [0, acknowledged) were acknowledged by some child
   std::uint64_t kills_mid_run = 0;
   for (int round = 0; round < 20; ++round) {
@@ -139,14 +139,21 @@ TEST(TreeStore, SigkillAtTwentyRandomMomentsLosesNothingAcknowledged) {
       writer_child(dir, fds[1]);
     }
     ::close(fds[1]);
-    ::usleep(static_cast<useconds_t>(2'000 + delay_us(rng)));
+    // Wait for the writer's first acknowledgement (it is appending now), then kill it at a random
+    // moment of its append loop: mid-transaction, mid-fsync or between appends.
+    std::uint64_t i = 0;
+    std::uint64_t acks = 0;
+    if (::read(fds[0], &i, sizeof i) == static_cast<ssize_t>(sizeof i)) {
+      EXPECT_EQ(i, acknowledged) << "acknowledgements out of order";
+      acknowledged = i + 1;
+      ++acks;
+    }
+    ::usleep(static_cast<useconds_t>(delay_us(rng)));
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
     ASSERT_TRUE(WIFSIGNALED(status)) << "the writer exited by itself, status " << status;
     // Every index the child acknowledged before it died.
-    std::uint64_t i = 0;
-    std::uint64_t acks = 0;
     while (::read(fds[0], &i, sizeof i) == static_cast<ssize_t>(sizeof i)) {
       EXPECT_EQ(i, acknowledged) << "acknowledgements out of order";
       acknowledged = i + 1;
@@ -167,12 +174,11 @@ TEST(TreeStore, SigkillAtTwentyRandomMomentsLosesNothingAcknowledged) {
     }
     acknowledged = contents->payloads.size();
   }
-  std::printf(
-      "  20 kills: %llu hit a writer after its first acknowledgement, %llu payloads stored\n",
-      static_cast<unsigned long long>(kills_mid_run),
-      static_cast<unsigned long long>(acknowledged));
+  std::printf("  20 kills: %llu hit a running writer, %llu payloads stored\n",
+              static_cast<unsigned long long>(kills_mid_run),
+              static_cast<unsigned long long>(acknowledged));
   EXPECT_GT(acknowledged, 20u);   // the writers did make progress
-  EXPECT_GE(kills_mid_run, 10u);  // most kills hit a running writer
+  EXPECT_EQ(kills_mid_run, 20u);  // every kill hit a writer that had acknowledged
   // The store still takes appends after the last kill.
   auto store = TreeStore::open(dir);
   ASSERT_TRUE(store);
