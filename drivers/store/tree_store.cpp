@@ -237,7 +237,8 @@ Result<std::unique_ptr<TreeStore>> TreeStore::open(const std::string& directory)
         "CREATE TABLE IF NOT EXISTS payloads (seq INTEGER PRIMARY KEY AUTOINCREMENT, "
         "stamp_ns INTEGER NOT NULL UNIQUE, crc INTEGER NOT NULL, data BLOB NOT NULL)",
         "CREATE TABLE IF NOT EXISTS pose_graph (id INTEGER PRIMARY KEY CHECK (id = 1), "
-        "version INTEGER NOT NULL, crc INTEGER NOT NULL, data BLOB NOT NULL)"}) {
+        "version INTEGER NOT NULL, crc INTEGER NOT NULL, data BLOB NOT NULL)",
+        "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)"}) {
     if (auto s = db->exec(path, sql); !s) return std::move(s).error();
   }
   return std::unique_ptr<TreeStore>(new TreeStore(path, std::move(db)));
@@ -273,6 +274,26 @@ Status TreeStore::append_pose_graph(std::uint64_t version, std::span<const Stamp
     return db_->error(path_, "pose graph " + std::to_string(version) + " not stored");
   }
   return {};
+}
+
+Status TreeStore::set_meta(const std::string& key, const std::string& value) {
+  Statement st(db_->handle, "INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)");
+  if (st.s == nullptr) return db_->error(path_, "prepare meta");
+  sqlite3_bind_text(st.s, 1, key.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st.s, 2, value.c_str(), -1, SQLITE_TRANSIENT);
+  if (sqlite3_step(st.s) != SQLITE_DONE) return db_->error(path_, "meta '" + key + "' not stored");
+  return {};
+}
+
+Result<std::optional<std::string>> TreeStore::meta(const std::string& key) const {
+  Statement st(db_->handle, "SELECT value FROM meta WHERE key = ?");
+  if (st.s == nullptr) return db_->error(path_, "prepare meta");
+  sqlite3_bind_text(st.s, 1, key.c_str(), -1, SQLITE_TRANSIENT);
+  const int rc = sqlite3_step(st.s);
+  if (rc == SQLITE_DONE) return std::optional<std::string>{};
+  if (rc != SQLITE_ROW) return db_->error(path_, "meta '" + key + "'");
+  const auto* text = reinterpret_cast<const char*>(sqlite3_column_text(st.s, 0));
+  return std::optional<std::string>(text != nullptr ? text : "");
 }
 
 Result<StoreContents> TreeStore::load() const {

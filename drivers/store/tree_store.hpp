@@ -76,6 +76,10 @@ class TreeStore {
   Status append_payload(const PayloadRecord& record);
   /// Stores a pose-graph update (replacing older ones), durably.
   Status append_pose_graph(std::uint64_t version, std::span<const StampedPose> keyframes);
+  /// Sets a mission attribute (e.g. the output offset), durably.
+  Status set_meta(const std::string& key, const std::string& value);
+  /// A mission attribute; nullopt when never set.
+  [[nodiscard]] Result<std::optional<std::string>> meta(const std::string& key) const;
   /// Reads every record back, checking each against its CRC-32 (kParse names a corrupt one).
   [[nodiscard]] Result<StoreContents> load() const;
   [[nodiscard]] Result<std::uint64_t> payload_count() const;

@@ -3,8 +3,9 @@
 // Runs the three real steps one after the other, each as its own `sylva` subcommand (the same
 // binary, so the demo exercises exactly what a user runs): `simulate` builds the `mixed`
 // scenario (the paper's mixed plot: 50 m x 50 m, 70 trees) and records a walk through it,
-// `process` runs the whole method on the recording, and `eval` compares the tree list with the
-// simulator's truth and prints the accuracy table.
+// `process` runs the whole method on the recording and writes the exports, `eval` compares the
+// tree list with the simulator's truth and prints the accuracy table, and `report` writes the
+// HTML report with the DBH scatter against the truth.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -75,8 +76,13 @@ int run_demo(const DemoArgs& args) {
   std::vector<std::string> eval = {"eval",     "--truth", sim_dir + "/truth",   "--result",
                                    result_dir, "--out",   args.out + "/metrics"};
   if (int s = run_self(eval); s != kExitOk) return s;
-  std::printf("\nsylva demo: done. Tree list: %s/trees.csv; accuracy: %s/metrics.md\n",
-              result_dir.c_str(), args.out.c_str());
+  std::vector<std::string> report = {"report",           result_dir,  "--truth",
+                                     sim_dir + "/truth", "--metrics", args.out + "/metrics"};
+  if (int s = run_self(report); s != kExitOk) return s;
+  std::printf(
+      "\nsylva demo: done. Tree list: %s/trees.csv; accuracy: %s/metrics.md; report: "
+      "%s/report.html; GIS: %s/marteloscope.gpkg\n",
+      result_dir.c_str(), args.out.c_str(), result_dir.c_str(), result_dir.c_str());
   return kExitOk;
 }
 

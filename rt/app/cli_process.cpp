@@ -10,6 +10,7 @@
 #include "rt/pipeline/marteloscope_adapter.hpp"
 #include "rt/pipeline/mission.hpp"
 #include "rt/pipeline/recording_input.hpp"
+#include "rt/pipeline/store_replay.hpp"
 
 namespace sylva::cli {
 namespace {
@@ -23,6 +24,7 @@ struct ProcessArgs {
   bool no_realign = false;
   bool reconstruct_all = false;
   bool no_clouds = false;
+  std::string store;
 };
 
 void print_summary(const Mission& mission, double seconds) {
@@ -91,6 +93,23 @@ int run_process(const ProcessArgs& args) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
     return kExitFailure;
   }
+  std::unique_ptr<store::TreeStore> tree_store;
+  std::unique_ptr<StoreRecorder> recorder;
+  if (!args.store.empty()) {
+    auto opened = store::TreeStore::open(args.store);
+    if (!opened) {
+      std::cerr << "sylva process: " << opened.error().describe() << "\n";
+      return kExitFailure;
+    }
+    auto count = (*opened)->payload_count();
+    if (!count || *count > 0) {
+      std::cerr << "sylva process: " << (*opened)->path()
+                << ": the store already holds a mission; give an empty --store folder\n";
+      return kExitUsage;
+    }
+    tree_store = std::move(*opened);
+    recorder = std::make_unique<StoreRecorder>(*tree_store, mission);
+  }
   const auto start = std::chrono::steady_clock::now();
   Point3d output_offset_m{};
   if (!args.recording.empty()) {
@@ -140,6 +159,15 @@ int run_process(const ProcessArgs& args) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
     return kExitFailure;
   }
+  if (recorder) {
+    if (auto s = recorder->finish(output_offset_m, options.reconstruct_all_at_end); !s) {
+      std::cerr << "sylva process: " << s.error().describe() << "\n";
+      return kExitFailure;
+    }
+    std::printf("sylva process: tree store %s: %llu payloads stored durably, %llu failed\n",
+                tree_store->path().c_str(), static_cast<unsigned long long>(recorder->appended()),
+                static_cast<unsigned long long>(recorder->failures()));
+  }
   ExportOptions export_options;
   export_options.clouds = config->drivers.output.export_clouds && !args.no_clouds;
   const exports::Marteloscope model =
@@ -176,6 +204,9 @@ void add_process_command(CLI::App& app, CliState& state) {
                 "at the end, reconstruct every tree even without the coverage criteria");
   cmd->add_flag("--no-clouds", args.no_clouds,
                 "skip trees.las, the segmented tree points (the largest export)");
+  cmd->add_option("--store", args.store,
+                  "also record every payload in a crash-safe tree store in this (empty) folder; "
+                  "`sylva export --store` writes the exports from it");
   cmd->callback([&state] { state.exit_status = run_process(args); });
 }
 

@@ -277,6 +277,10 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
     warn("payload " + std::to_string(stamp_ns) + ": global terrain: " + s.error().describe());
   }
   timing.terrain_ms = elapsed_ms(t0);
+  if (payload_observer_) {
+    payload_observer_({stamp_ns, map_from_sensor, path, segmenter_.clusters(), cluster_points,
+                       &segmenter_.local_terrain()});
+  }
   t0 = std::chrono::steady_clock::now();
   timing.reconstructions = reconstruct_ready(false);
   timing.reconstruction_ms = elapsed_ms(t0);

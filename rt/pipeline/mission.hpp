@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -68,6 +69,18 @@ struct MissionOptions {
   bool realign_on_pose_graph = true;
 };
 
+/// One processed payload as the Tree Manager received it: what the tree store keeps
+/// (rt/pipeline/store_replay.hpp). The spans live until the observer returns.
+struct PayloadObservation {
+  StampNs stamp_ns = 0;
+  Pose map_from_sensor{};
+  std::span<const Point3f> path_sensor;
+  std::span<const SegmentedCluster> clusters;
+  std::span<const Point3f> cluster_points;  ///< of every cluster, concatenated (SegmentedCluster)
+  const TerrainGrid* local_terrain = nullptr;
+};
+using PayloadObserver = std::function<void(const PayloadObservation&)>;
+
 class Mission {
  public:
   Mission();
@@ -101,6 +114,9 @@ class Mission {
   [[nodiscard]] Coverage coverage(std::uint32_t tree_id) {
     return tree_manager_.coverage(tree_id, poses_);
   }
+
+  /// Called after each payload's clusters and local terrain are in, before reconstruction.
+  void set_payload_observer(PayloadObserver observer) { payload_observer_ = std::move(observer); }
 
   /// Coordinates in the outputs are map frame + this offset (a cloud's large UTM origin).
   void set_output_offset(const Point3d& offset_m) { output_offset_m_ = offset_m; }
@@ -146,6 +162,7 @@ class Mission {
   std::vector<std::string> warnings_;
   MissionCounters counters_{};
   Point3d output_offset_m_{};
+  PayloadObserver payload_observer_;
   // Reconstruction scratch, sized at configure().
   FixedVector<Point3d> cluster_scratch_;
   std::vector<std::vector<Point3f>> tree_clusters_;

@@ -1,0 +1,205 @@
+// Mission <-> TreeStore (see store_replay.hpp).
+#include "rt/pipeline/store_replay.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <numbers>
+#include <sstream>
+
+#include "core/algo/circle_fitters.hpp"
+
+namespace sylva {
+
+store::PayloadRecord to_store_record(const PayloadObservation& o) {
+  store::PayloadRecord r;
+  r.stamp_ns = o.stamp_ns;
+  r.map_from_sensor = o.map_from_sensor;
+  r.path_sensor.assign(o.path_sensor.begin(), o.path_sensor.end());
+  r.clusters.reserve(o.clusters.size());
+  for (const SegmentedCluster& c : o.clusters) {
+    store::ClusterRecord cr;
+    cr.axis_point_sensor = c.axis_point_sensor;
+    cr.radius_m = c.radius_m;
+    cr.fitness = c.fitness;
+    const auto points = o.cluster_points.subspan(c.first_point, c.point_count);
+    cr.points_sensor.assign(points.begin(), points.end());
+    r.clusters.push_back(std::move(cr));
+  }
+  if (o.local_terrain != nullptr) {
+    const TerrainGrid& g = *o.local_terrain;
+    r.terrain = {g.origin_x_m, g.origin_y_m, g.resolution_m, g.nx, g.ny, g.height_m};
+  }
+  return r;
+}
+
+StoreRecorder::StoreRecorder(store::TreeStore& store, Mission& mission)
+    : store_(store), mission_(mission) {
+  mission_.set_payload_observer([this](const PayloadObservation& o) { on_payload(o); });
+}
+
+void StoreRecorder::on_payload(const PayloadObservation& o) {
+  const PoseGraphView& poses = mission_.poses();
+  if (poses.version() != stored_pose_version_ && !poses.empty()) {
+    if (auto s = store_.append_pose_graph(poses.version(), poses.keyframes()); s) {
+      stored_pose_version_ = poses.version();
+    }
+  }
+  if (auto s = store_.append_payload(to_store_record(o)); !s) {
+    ++failures_;
+    if (s.error().message != last_error_) {
+      std::fprintf(stderr, "sylva: warning: tree store: %s\n", s.error().message.c_str());
+      last_error_ = s.error().message;
+    }
+    return;
+  }
+  ++appended_;
+}
+
+Status StoreRecorder::finish(const Point3d& output_offset_m, bool reconstruct_all) {
+  const PoseGraphView& poses = mission_.poses();
+  if (!poses.empty()) {
+    if (auto s = store_.append_pose_graph(poses.version(), poses.keyframes()); !s) return s;
+  }
+  char offset[128];
+  std::snprintf(offset, sizeof offset, "%.17g %.17g %.17g", output_offset_m.x_m,
+                output_offset_m.y_m, output_offset_m.z_m);
+  if (auto s = store_.set_meta("output_offset_m", offset); !s) return s;
+  return store_.set_meta("reconstruct_all", reconstruct_all ? "1" : "0");
+}
+
+ReplayedMission::ReplayedMission() = default;
+ReplayedMission::~ReplayedMission() = default;
+
+MissionState ReplayedMission::state() {
+  MissionState s;
+  s.trees = &trees_;
+  s.results = &results_;
+  s.terrain = &terrain_.grid();
+  s.poses = &poses_;
+  s.output_offset_m = output_offset_m_;
+  return s;
+}
+
+Status ReplayedMission::rebuild(const store::StoreContents& contents, const SylvaConfig& config,
+                                bool reconstruct_all) {
+  const MethodConfig& m = config.method;
+  // Poses: the newest pose graph, then the payload poses after its last keyframe.
+  std::vector<StampedPose> keyframes;
+  std::uint64_t version = 1;
+  if (contents.pose_graph) {
+    keyframes = contents.pose_graph->keyframes;
+    version = std::max<std::uint64_t>(contents.pose_graph->version, 1);
+  }
+  const StampNs last =
+      keyframes.empty()
+          ? std::numeric_limits<StampNs>::min()
+          : std::max_element(keyframes.begin(), keyframes.end(), [](const auto& a, const auto& b) {
+              return a.stamp_ns < b.stamp_ns;
+            })->stamp_ns;
+  for (const store::PayloadRecord& p : contents.payloads) {
+    if (p.stamp_ns > last) keyframes.push_back({p.stamp_ns, p.map_from_sensor});
+  }
+  poses_ = PoseGraphView(version, std::move(keyframes));
+
+  TreeManagerCapacity capacity;
+  capacity.max_trees = m.tree_manager.max_trees;
+  capacity.max_clusters = m.tree_manager.max_clusters;
+  if (auto s = trees_.configure(m.tree_manager, m.reconstruction, m.payload.range_crop_m, capacity);
+      !s)
+    return s;
+  if (auto s = terrain_.configure(m.global_terrain, 512LL << 20); !s) return s;
+  results_.clear();
+  payloads_ = 0;
+  clusters_rejected_ = 0;
+  for (const store::PayloadRecord& p : contents.payloads) {
+    if (auto s = trees_.add_payload(p.stamp_ns, p.path_sensor); !s) return s;
+    ++payloads_;
+    for (const store::ClusterRecord& c : p.clusters) {
+      ClusterInput input;
+      input.payload_stamp_ns = p.stamp_ns;
+      input.points_sensor = c.points_sensor;
+      input.axis_point_sensor = c.axis_point_sensor;
+      input.radius_m = c.radius_m;
+      input.fitness = c.fitness;
+      if (!trees_.add_cluster(input, poses_)) ++clusters_rejected_;
+    }
+    if (p.terrain.nx > 0 && p.terrain.ny > 0) {
+      TerrainGrid local;
+      local.origin_x_m = p.terrain.origin_x_m;
+      local.origin_y_m = p.terrain.origin_y_m;
+      local.resolution_m = p.terrain.resolution_m;
+      local.nx = p.terrain.nx;
+      local.ny = p.terrain.ny;
+      local.height_m = p.terrain.height_m;
+      if (auto s = terrain_.add_local(p.stamp_ns, std::move(local), poses_); !s) return s;
+    }
+  }
+
+  // One realignment pass: re-associates clusters against the trees now complete and merges trees
+  // that coincide, as the live Tree Manager did after its pose-graph updates.
+  trees_.realign(poses_);
+
+  // Reconstruction, as Mission::reconstruct_tree does it (same fitter seeds).
+  StemCapacity stem_capacity;
+  auto fitter = make_circle_fitter(m.reconstruction.fitter, m.rht, stem_capacity.max_slice_points);
+  StemReconstructor reconstructor(m.reconstruction, m.segmentation, stem_capacity);
+  FixedVector<Point3d> scratch(1'000'000);
+  results_.resize(trees_.trees().size());
+  for (const TreeRecord& t : trees_.trees()) {
+    if (!t.alive) continue;
+    if (!reconstruct_all && !trees_.needs_reconstruction(t.id, poses_)) continue;
+    std::vector<std::vector<Point3f>> clusters;
+    trees_.for_each_cluster(t.id, [&](std::uint32_t cluster, StampNs, std::uint32_t count) {
+      if (count > scratch.capacity()) return;
+      if (!trees_.cluster_points_map(cluster, poses_, scratch)) return;
+      std::vector<Point3f> points;
+      points.reserve(scratch.size());
+      for (const Point3d& p : scratch) {
+        points.push_back(
+            {static_cast<float>(p.x_m), static_cast<float>(p.y_m), static_cast<float>(p.z_m)});
+      }
+      clusters.push_back(std::move(points));
+    });
+    std::vector<std::span<const Point3f>> spans(clusters.begin(), clusters.end());
+    fitter->reseed(m.rht.seed * 1'000'003ULL + t.id);
+    const TerrainRef terrain{&terrain_.grid(), 0.0};
+    const Status status = reconstructor.reconstruct(spans, terrain, *fitter);
+    trees_.mark_reconstructed(t.id, poses_.version());
+    TreeResult& r = results_[t.id];
+    r.coverage_deg = trees_.coverage(t.id, poses_).angle_rad * 180.0 / std::numbers::pi;
+    r.reconstructed = static_cast<bool>(status);
+    if (status) {
+      r.traits = reconstructor.traits();
+      r.curve.assign(reconstructor.curve().begin(), reconstructor.curve().end());
+    }
+  }
+  return {};
+}
+
+Status ReplayedMission::rebuild_from(const std::string& store_directory,
+                                     const SylvaConfig& config) {
+  auto store = store::TreeStore::open(store_directory);
+  if (!store) return std::move(store).error();
+  auto contents = (*store)->load();
+  if (!contents) return std::move(contents).error();
+  bool reconstruct_all = false;
+  auto all = (*store)->meta("reconstruct_all");
+  if (!all) return std::move(all).error();
+  if (*all) reconstruct_all = **all == "1";
+  auto offset = (*store)->meta("output_offset_m");
+  if (!offset) return std::move(offset).error();
+  if (*offset) {
+    std::istringstream in(**offset);
+    Point3d o;
+    if (!(in >> o.x_m >> o.y_m >> o.z_m)) {
+      return fail(ErrorCode::kParse, (*store)->path() +
+                                         ": meta 'output_offset_m': expected "
+                                         "three numbers, found \"" +
+                                         **offset + "\"");
+    }
+    output_offset_m_ = o;
+  }
+  return rebuild(*contents, config, reconstruct_all);
+}
+
+}  // namespace sylva
