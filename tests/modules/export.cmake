@@ -3,5 +3,6 @@
 if(SYLVA_PORTABLE_ONLY)
   return()
 endif()
-sylva_test(test_exports SOURCES export/test_exports.cpp
+sylva_test(test_exports SOURCES export/test_exports.cpp export/test_report.cpp
+           export/test_store_replay.cpp
            LIBS sylva_pipeline GDAL::GDAL LABELS unit)
