@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <numbers>
 #include <sstream>
 
@@ -111,9 +112,16 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
   results_.clear();
   payloads_ = 0;
   clusters_rejected_ = 0;
+  // Association in append order, each payload's clusters posed as the live mission posed them
+  // (its stored pose; the clusters already in keep theirs until the realignment below): the
+  // same trees form as in the live Tree Manager, up to its intermediate realignments.
+  PoseGraphView as_processed;
   for (const store::PayloadRecord& p : contents.payloads) {
     if (auto s = trees_.add_payload(p.stamp_ns, p.path_sensor); !s) return s;
     ++payloads_;
+    if (as_processed.empty() || p.stamp_ns > as_processed.last_stamp_ns()) {
+      as_processed.append({p.stamp_ns, p.map_from_sensor});
+    }
     for (const store::ClusterRecord& c : p.clusters) {
       ClusterInput input;
       input.payload_stamp_ns = p.stamp_ns;
@@ -121,8 +129,12 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
       input.axis_point_sensor = c.axis_point_sensor;
       input.radius_m = c.radius_m;
       input.fitness = c.fitness;
-      if (!trees_.add_cluster(input, poses_)) ++clusters_rejected_;
+      if (!trees_.add_cluster(input, as_processed)) ++clusters_rejected_;
     }
+  }
+  // Then every cluster under the newest pose graph: re-posed, re-associated, duplicates merged.
+  trees_.realign(poses_);
+  for (const store::PayloadRecord& p : contents.payloads) {
     if (p.terrain.nx > 0 && p.terrain.ny > 0) {
       TerrainGrid local;
       local.origin_x_m = p.terrain.origin_x_m;
@@ -134,10 +146,6 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
       if (auto s = terrain_.add_local(p.stamp_ns, std::move(local), poses_); !s) return s;
     }
   }
-
-  // One realignment pass: re-associates clusters against the trees now complete and merges trees
-  // that coincide, as the live Tree Manager did after its pose-graph updates.
-  trees_.realign(poses_);
 
   // Reconstruction, as Mission::reconstruct_tree does it (same fitter seeds).
   StemCapacity stem_capacity;
@@ -178,6 +186,10 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
 
 Status ReplayedMission::rebuild_from(const std::string& store_directory,
                                      const SylvaConfig& config) {
+  if (!std::filesystem::exists(store_directory + "/trees.sqlite")) {
+    return fail(ErrorCode::kNotFound,
+                store_directory + "/trees.sqlite: no tree store here (sylva process --store)");
+  }
   auto store = store::TreeStore::open(store_directory);
   if (!store) return std::move(store).error();
   auto contents = (*store)->load();

@@ -30,3 +30,10 @@ sylva_cli_test(config_check_out_of_range 2
 sylva_cli_test(config_check_missing_file 2 "cannot open" config check /nonexistent.toml)
 sylva_cli_test(demo_bad_config 2 "unknown_key.toml:4" demo --config ${F}/unknown_key.toml)
 sylva_cli_test(config_defaults 0 "config_version = 1" config defaults)
+
+# Exports, tree store and report (issue 8): errors name what is missing.
+sylva_cli_test(export_no_store 1 "no_such_store/trees.sqlite: no tree store here"
+  export --store ${CMAKE_CURRENT_BINARY_DIR}/no_such_store --out ${CMAKE_CURRENT_BINARY_DIR}/export_out)
+sylva_cli_test(report_no_result 1 "sylva report: .*no_such_result/trees.csv"
+  report ${CMAKE_CURRENT_BINARY_DIR}/no_such_result)
+sylva_cli_test(process_help_exports 0 "--no-clouds.*--store" process --help)
