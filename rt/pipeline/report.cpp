@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <vector>
 
@@ -203,7 +204,7 @@ Result<std::string> render_html_report(const std::string& out_dir, const ReportO
       dbh_values.push_back(t.dbh_m);
     }
   }
-  // Heights are not in ResultTree: read the height_m column ourselves.
+  // Heights are not in ResultTree: read the height_m column ourselves, keyed by tree_id.
   std::vector<double> height_by_row(trees.size(), std::numeric_limits<double>::quiet_NaN());
   {
     std::ifstream in(out_dir + "/trees.csv");
@@ -215,16 +216,23 @@ Result<std::string> render_html_report(const std::string& out_dir, const ReportO
       std::string f;
       while (std::getline(hs, f, ',')) header.push_back(f);
     }
-    const auto col = std::find(header.begin(), header.end(), "height_m") - header.begin();
-    std::size_t row = 0;
-    while (std::getline(in, line) && row < trees.size()) {
-      if (line.empty()) continue;
+    const auto height_col = std::find(header.begin(), header.end(), "height_m") - header.begin();
+    const auto id_col = std::find(header.begin(), header.end(), "tree_id") - header.begin();
+    std::map<std::uint64_t, double> height_of;
+    while (std::getline(in, line)) {
       std::stringstream ls(line);
       std::string f;
+      std::uint64_t id = 0;
+      double h = std::numeric_limits<double>::quiet_NaN();
       for (long i = 0; std::getline(ls, f, ','); ++i) {
-        if (i == col && !f.empty()) height_by_row[row] = std::strtod(f.c_str(), nullptr);
+        if (i == id_col) id = std::strtoull(f.c_str(), nullptr, 10);
+        if (i == height_col && !f.empty()) h = std::strtod(f.c_str(), nullptr);
       }
-      ++row;
+      height_of[id] = h;
+    }
+    for (std::size_t i = 0; i < trees.size(); ++i) {
+      if (const auto it = height_of.find(trees[i].tree_id); it != height_of.end())
+        height_by_row[i] = it->second;
     }
   }
   for (double h : height_by_row)

@@ -85,6 +85,11 @@ TEST(Report, WellFormedSelfContainedAndShowsEveryTree) {
   EXPECT_EQ(count(html, "<polyline id=\"trajectory\""), 1u);
   EXPECT_GT(count(html, "<rect x="), 10u);                 // terrain shading
   EXPECT_EQ(html.find("dbh-scatter"), std::string::npos);  // no truth given
+  // Tree 3: DBH 23 cm, height 23 m, in its table row.
+  const std::size_t row = html.find("id=\"row-3\"");
+  ASSERT_NE(row, std::string::npos);
+  const std::string row_text = html.substr(row, html.find("</tr>", row) - row);
+  EXPECT_NE(row_text.find("<td>23.0</td><td>23.0</td>"), std::string::npos) << row_text;
 }
 
 TEST(Report, WithTruthDrawsTheScatter) {
