@@ -29,12 +29,12 @@ store::ClusterRecord cylinder(const SyntheticTree& t, double offset_x_m, int pay
   c.axis_point_sensor = {static_cast<float>(t.x_m - offset_x_m), static_cast<float>(t.y_m), 1.3f};
   c.radius_m = static_cast<float>(t.radius_m);
   c.fitness = 0.9f;
-  for (int k = 0; k < 400; ++k) {   // stem: 0 .. 8 m every 2 cm
-    for (int a = 0; a < 24; ++a) {  // the half facing this payload's sensor, plus some
+  for (int k = 0; k < 200; ++k) {   // stem: 0 .. 8 m every 4 cm
+    for (int a = 0; a < 24; ++a) {  // a full ring, rotated per payload
       const double angle = 2.0 * std::numbers::pi * (a + 0.37 * payload) / 24.0;
       c.points_sensor.push_back(
           {static_cast<float>(t.x_m - offset_x_m + t.radius_m * std::cos(angle)),
-           static_cast<float>(t.y_m + t.radius_m * std::sin(angle)), static_cast<float>(0.02 * k)});
+           static_cast<float>(t.y_m + t.radius_m * std::sin(angle)), static_cast<float>(0.04 * k)});
     }
   }
   for (int k = 0; k < 300; ++k) {  // canopy: 10 .. 14 m, up to 2 m from the axis
