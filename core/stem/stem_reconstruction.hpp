@@ -12,7 +12,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
+#include <string>
 
 #include "core/algo/circle_fit.hpp"
 #include "core/base/fixed_vector.hpp"
@@ -62,6 +64,10 @@ struct TreeTraits {
   std::uint32_t initial_slice = 0;         ///< index of the slice that won the NMS initialisation
   /// The grid was unknown under the tree; the nearest known node (within 3 m) stood in.
   bool terrain_from_nearest = false;
+  /// The DBH comes from a slice fitted exactly at dbh_height_m (else interpolated in the stack).
+  bool dbh_from_own_slice = false;
+  /// Slice fits where the least-squares refinement left the robust circle and was undone.
+  std::uint32_t refinements_rejected = 0;
 };
 
 class StemReconstructor {
@@ -76,6 +82,12 @@ class StemReconstructor {
   /// tree. On success stem(), curve() and traits() hold the result until the next call.
   Status reconstruct(std::span<const std::span<const Point3f>> clusters, const TerrainRef& terrain,
                      CircleFitter& fitter);
+  /// The same with a prior on where the stem is: the segmentation's axis point and radius (a
+  /// Tree Manager tree's mean). The initial slices then look for the stem only near it, so a
+  /// cluster's other points (Voronoi assignment reaches metres from the axis: logs, saplings,
+  /// neighbours' branches) cannot capture the initialisation.
+  Status reconstruct(std::span<const std::span<const Point3f>> clusters, const TerrainRef& terrain,
+                     CircleFitter& fitter, const Circle& prior);
 
   [[nodiscard]] const FrustumStem& stem() const { return stem_; }
   [[nodiscard]] std::span<const StemCurveRow> curve() const { return curve_.span(); }
@@ -102,6 +114,10 @@ class StemReconstructor {
                      const CircleWindow& window);
   SliceFit fit_slice(const CircleWindow& window, CircleFitter& fitter);
   SliceFit trimmed_bullock(const Circle& initial);
+  /// Fits a slice centred at z_m inside the window of the stack's circle there and puts it into
+  /// circles_ (replacing a regular slice that overlaps it). False when no circle fits.
+  bool fit_breast_height_slice(std::span<const std::span<const Point3f>> clusters, double z_m,
+                               CircleFitter& fitter);
 
   ReconstructionConfig config_;
   double min_radius_m_;
@@ -118,6 +134,9 @@ class StemReconstructor {
   CanopyHull canopy_;
   TreeTraits traits_{};
   std::uint32_t slice_points_dropped_ = 0;
+  std::uint32_t refinements_rejected_ = 0;
+  Circle prior_{};
+  bool has_prior_ = false;
 };
 
 }  // namespace sylva

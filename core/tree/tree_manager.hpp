@@ -39,7 +39,8 @@ struct ClusterInput {
 struct TreeRecord {
   std::uint32_t id = 0;
   bool alive = false;
-  Point3d position_map{};  ///< mean axis point of its clusters, map frame
+  Point3d position_map{};      ///< mean axis point of its clusters, map frame
+  double mean_radius_m = 0.0;  ///< mean of its clusters' segmentation radii
   std::uint32_t cluster_count = 0;
   std::uint32_t first_cluster = kNoIndex;  ///< head of its cluster list
   std::uint32_t last_cluster = kNoIndex;
@@ -141,8 +142,10 @@ class TreeManager {
     std::uint32_t sample_count = 0;
   };
 
+  /// The nearest alive tree (not `exclude`) within reach of p: radius_m, or the probe's radius
+  /// plus the tree's mean radius when larger.
   std::optional<std::uint32_t> nearest_tree(const Point3d& p, double radius_m,
-                                            std::uint32_t exclude) const;
+                                            double probe_radius_m, std::uint32_t exclude) const;
   std::uint32_t new_tree();
   void attach(std::uint32_t cluster, std::uint32_t tree_id);
   void rebuild_lists();

@@ -23,15 +23,20 @@ struct ProcessArgs {
   std::string config;
   bool no_realign = false;
   bool reconstruct_all = false;
+  bool covered_only = false;
   bool no_clouds = false;
   std::string store;
 };
 
 void print_summary(const Mission& mission, double seconds) {
-  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0;
+  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0, unlisted = 0;
   double dbh_sum = 0;
   for (const TreeRecord& t : mission.trees().trees()) {
     if (!t.alive) continue;
+    if (!mission.listed(t)) {
+      ++unlisted;
+      continue;
+    }
     ++alive;
     if (t.id < mission.results().size() && mission.results()[t.id].reconstructed) {
       ++reconstructed;
@@ -44,9 +49,9 @@ void print_summary(const Mission& mission, double seconds) {
   const MissionCounters& c = mission.counters();
   std::printf(
       "sylva process: %llu payloads, %llu clusters, %u trees (%u reconstructed, %u with DBH, mean "
-      "DBH %.3f m) in %.1f s\n",
+      "DBH %.3f m) in %.1f s; %u thinner stems below the caliper limit not listed\n",
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
-      alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds);
+      alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, unlisted);
   if (c.payloads_skipped_no_pose + c.payload_errors + c.clusters_rejected + c.voxel_dropped > 0) {
     std::printf(
         "  dropped: %llu payloads without pose, %llu payload errors, %llu clusters rejected, %llu "
@@ -86,8 +91,8 @@ int run_process(const ProcessArgs& args) {
   }
   MissionOptions options;
   options.realign_on_pose_graph = !args.no_realign;
-  options.reconstruct_all_at_end =
-      args.reconstruct_all || (!args.cloud.empty() && args.trajectory.empty());
+  options.reconstruct_all_at_end = args.reconstruct_all || !args.covered_only ||
+                                   (!args.cloud.empty() && args.trajectory.empty());
   Mission mission;
   if (auto s = mission.configure(*config, options); !s) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
@@ -201,7 +206,12 @@ void add_process_command(CLI::App& app, CliState& state) {
       "--no-realign", args.no_realign,
       "ignore pose-graph updates in the Tree Manager (the paper's loop-closure ablation)");
   cmd->add_flag("--reconstruct-all", args.reconstruct_all,
-                "at the end, reconstruct every tree even without the coverage criteria");
+                "at the end, reconstruct every tree even without the coverage criteria (the "
+                "default; kept for scripts)");
+  cmd->add_flag("--covered-only", args.covered_only,
+                "reconstruct only trees that met the coverage criteria during the walk (the "
+                "paper's behaviour); by default the rest are reconstructed at the end too, with "
+                "their coverage angle in trees.csv");
   cmd->add_flag("--no-clouds", args.no_clouds,
                 "skip trees.las, the segmented tree points (the largest export)");
   cmd->add_option("--store", args.store,

@@ -316,7 +316,11 @@ bool Mission::reconstruct_tree(std::uint32_t tree_id) {
   for (const auto& c : tree_clusters_) spans.emplace_back(c);
   fitter_->reseed(config_.method.rht.seed * 1'000'003ULL + tree_id);
   TerrainRef terrain{&terrain_.grid(), 0.0};
-  const Status status = reconstructor_->reconstruct(spans, terrain, *fitter_);
+  const TreeRecord* record = tree_manager_.tree(tree_id);
+  const Circle prior = record != nullptr ? Circle{record->position_map.x_m,
+                                                  record->position_map.y_m, record->mean_radius_m}
+                                         : Circle{};
+  const Status status = reconstructor_->reconstruct(spans, terrain, *fitter_, prior);
   tree_manager_.mark_reconstructed(tree_id, poses_.version());
   if (results_.size() <= tree_id) results_.resize(tree_id + 1);
   TreeResult& result = results_[tree_id];
@@ -338,7 +342,19 @@ void Mission::finish() {
   // The last partial payload carries data too: process it rather than lose it.
   if (accumulator_.stats().scans > 0) complete_payload();
   retry_held_payloads(true);
+  // A last merge pass: duplicates appear between pose-graph updates too (a cluster whose axis
+  // point fell just outside its tree's reach).
+  if (options_.realign_on_pose_graph) tree_manager_.realign(poses_);
   reconstruct_ready(options_.reconstruct_all_at_end);
+}
+
+bool Mission::listed(const TreeRecord& tree) const {
+  double estimate_m = 2.0 * tree.mean_radius_m;
+  if (tree.id < results_.size() && results_[tree.id].reconstructed &&
+      results_[tree.id].traits.has_dbh) {
+    estimate_m = std::max(estimate_m, results_[tree.id].traits.dbh_m);
+  }
+  return estimate_m >= config_.method.reconstruction.min_listed_dbh_m;
 }
 
 Status Mission::write_outputs(const std::string& directory) const {
@@ -352,7 +368,7 @@ Status Mission::write_outputs(const std::string& directory) const {
   std::ostringstream curve;
   curve << "tree_id,h_m,x_m,y_m,diameter_m\n";
   for (const TreeRecord& t : tree_manager_.trees()) {
-    if (!t.alive) continue;
+    if (!t.alive || !listed(t)) continue;
     const TreeResult* r = t.id < results_.size() ? &results_[t.id] : nullptr;
     const bool ok = r != nullptr && r->reconstructed;
     const TreeTraits& tr = ok ? r->traits : TreeTraits{};
