@@ -23,6 +23,8 @@ struct SyntheticTree {
   double x_m, y_m, radius_m;
 };
 constexpr SyntheticTree kTrees[] = {{0.0, 0.0, 0.15}, {5.0, 1.0, 0.20}, {-3.0, 4.0, 0.12}};
+/// A sapling below the caliper limit (reconstruction.min_listed_dbh_m): counted, never exported.
+constexpr SyntheticTree kSapling = {9.0, -2.0, 0.025};
 
 store::ClusterRecord cylinder(const SyntheticTree& t, double offset_x_m, int payload) {
   store::ClusterRecord c;
@@ -60,6 +62,9 @@ store::StoreContents synthetic_store(const std::string& dir) {
       in_sensor.y_m = t.y_m + 6.0;
       r.clusters.push_back(cylinder(in_sensor, sensor_x_m, p));
     }
+    SyntheticTree sapling = kSapling;
+    sapling.y_m += 6.0;
+    r.clusters.push_back(cylinder(sapling, sensor_x_m, p));
     r.terrain = {-20.0, -14.0, 0.5, 81, 81, std::vector<float>(81 * 81, 0.0f)};
     EXPECT_TRUE((*opened)->append_payload(r));
   }
@@ -82,7 +87,8 @@ TEST(StoreReplay, RebuildsTreesAndWritesEveryExport) {
   ASSERT_TRUE(mission.rebuild(contents, config, /*reconstruct_all=*/true));
   EXPECT_EQ(mission.payloads(), 3u);
   const exports::Marteloscope m = build_marteloscope(mission.state(), config, {});
-  ASSERT_EQ(m.trees.size(), 3u);  // each tree seen three times is one tree
+  EXPECT_EQ(mission.trees().alive_tree_count(), 4u);  // the sapling is a tree of the database
+  ASSERT_EQ(m.trees.size(), 3u);  // each tree seen three times is one tree; no sapling
   for (const SyntheticTree& t : kTrees) {
     const exports::ExportTree* found = nullptr;
     for (const auto& e : m.trees) {
