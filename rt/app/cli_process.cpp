@@ -7,8 +7,10 @@
 #include <iostream>
 
 #include "rt/app/cli.hpp"
+#include "rt/pipeline/marteloscope_adapter.hpp"
 #include "rt/pipeline/mission.hpp"
 #include "rt/pipeline/recording_input.hpp"
+#include "rt/pipeline/store_replay.hpp"
 
 namespace sylva::cli {
 namespace {
@@ -22,6 +24,8 @@ struct ProcessArgs {
   bool no_realign = false;
   bool reconstruct_all = false;
   bool covered_only = false;
+  bool no_clouds = false;
+  std::string store;
 };
 
 void print_summary(const Mission& mission, double seconds) {
@@ -94,7 +98,25 @@ int run_process(const ProcessArgs& args) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
     return kExitFailure;
   }
+  std::unique_ptr<store::TreeStore> tree_store;
+  std::unique_ptr<StoreRecorder> recorder;
+  if (!args.store.empty()) {
+    auto opened = store::TreeStore::open(args.store);
+    if (!opened) {
+      std::cerr << "sylva process: " << opened.error().describe() << "\n";
+      return kExitFailure;
+    }
+    auto count = (*opened)->payload_count();
+    if (!count || *count > 0) {
+      std::cerr << "sylva process: " << (*opened)->path()
+                << ": the store already holds a mission; give an empty --store folder\n";
+      return kExitUsage;
+    }
+    tree_store = std::move(*opened);
+    recorder = std::make_unique<StoreRecorder>(*tree_store, mission);
+  }
   const auto start = std::chrono::steady_clock::now();
+  Point3d output_offset_m{};
   if (!args.recording.empty()) {
     // Progress on a terminal only; a log gets the summary lines below.
     const bool tty = isatty(STDERR_FILENO) != 0;
@@ -134,6 +156,7 @@ int run_process(const ProcessArgs& args) {
         static_cast<unsigned long long>(report->non_finite), report->offset_m.x_m,
         report->offset_m.y_m, report->offset_m.z_m,
         static_cast<unsigned long long>(report->payloads));
+    output_offset_m = report->offset_m;
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -141,9 +164,28 @@ int run_process(const ProcessArgs& args) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
     return kExitFailure;
   }
+  if (recorder) {
+    if (auto s = recorder->finish(output_offset_m, options.reconstruct_all_at_end); !s) {
+      std::cerr << "sylva process: " << s.error().describe() << "\n";
+      return kExitFailure;
+    }
+    std::printf("sylva process: tree store %s: %llu payloads stored durably, %llu failed\n",
+                tree_store->path().c_str(), static_cast<unsigned long long>(recorder->appended()),
+                static_cast<unsigned long long>(recorder->failures()));
+  }
+  ExportOptions export_options;
+  export_options.clouds = config->drivers.output.export_clouds && !args.no_clouds;
+  const exports::Marteloscope model =
+      build_marteloscope(mission_state(mission, output_offset_m), *config, export_options);
+  std::vector<std::string> written;
+  if (auto s = write_exports(model, args.out, &written); !s) {
+    std::cerr << "sylva process: exports: " << s.error().describe() << "\n";
+    return kExitFailure;
+  }
   print_summary(mission, seconds);
-  std::printf("  wrote %s/{trees.csv, stem_curve.csv, terrain.csv, timings.json}\n",
-              args.out.c_str());
+  std::string names = "timings.json";
+  for (const std::string& w : written) names += ", " + w;
+  std::printf("  wrote %s/{%s}\n", args.out.c_str(), names.c_str());
   return kExitOk;
 }
 
@@ -170,6 +212,11 @@ void add_process_command(CLI::App& app, CliState& state) {
                 "reconstruct only trees that met the coverage criteria during the walk (the "
                 "paper's behaviour); by default the rest are reconstructed at the end too, with "
                 "their coverage angle in trees.csv");
+  cmd->add_flag("--no-clouds", args.no_clouds,
+                "skip trees.las, the segmented tree points (the largest export)");
+  cmd->add_option("--store", args.store,
+                  "also record every payload in a crash-safe tree store in this (empty) folder; "
+                  "`sylva export --store` writes the exports from it");
   cmd->callback([&state] { state.exit_status = run_process(args); });
 }
 

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -76,6 +77,18 @@ struct MissionDegradation {
   bool skip_canopy_hulls = false;      ///< no crown points collected, crown traits stay empty
 };
 
+/// One processed payload as the Tree Manager received it: what the tree store keeps
+/// (rt/pipeline/store_replay.hpp). The spans live until the observer returns.
+struct PayloadObservation {
+  StampNs stamp_ns = 0;
+  Pose map_from_sensor{};
+  std::span<const Point3f> path_sensor;
+  std::span<const SegmentedCluster> clusters;
+  std::span<const Point3f> cluster_points;  ///< of every cluster, concatenated (SegmentedCluster)
+  const TerrainGrid* local_terrain = nullptr;
+};
+using PayloadObserver = std::function<void(const PayloadObservation&)>;
+
 class Mission {
  public:
   Mission();
@@ -113,8 +126,13 @@ class Mission {
     return tree_manager_.coverage(tree_id, poses_);
   }
 
+<<<<<<< HEAD
   /// Set by the runtime's scheduler between calls; takes effect with the next payload.
   void set_degradation(const MissionDegradation& degradation) { degradation_ = degradation; }
+=======
+  /// Called after each payload's clusters and local terrain are in, before reconstruction.
+  void set_payload_observer(PayloadObserver observer) { payload_observer_ = std::move(observer); }
+>>>>>>> exports
 
   /// Coordinates in the outputs are map frame + this offset (a cloud's large UTM origin).
   void set_output_offset(const Point3d& offset_m) { output_offset_m_ = offset_m; }
@@ -164,6 +182,7 @@ class Mission {
   std::vector<std::string> warnings_;
   MissionCounters counters_{};
   Point3d output_offset_m_{};
+  PayloadObserver payload_observer_;
   // Reconstruction scratch, sized at configure().
   FixedVector<Point3d> cluster_scratch_;
   std::vector<std::vector<Point3f>> tree_clusters_;
