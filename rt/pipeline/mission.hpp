@@ -126,13 +126,10 @@ class Mission {
     return tree_manager_.coverage(tree_id, poses_);
   }
 
-<<<<<<< HEAD
   /// Set by the runtime's scheduler between calls; takes effect with the next payload.
   void set_degradation(const MissionDegradation& degradation) { degradation_ = degradation; }
-=======
   /// Called after each payload's clusters and local terrain are in, before reconstruction.
   void set_payload_observer(PayloadObserver observer) { payload_observer_ = std::move(observer); }
->>>>>>> exports
 
   /// Coordinates in the outputs are map frame + this offset (a cloud's large UTM origin).
   void set_output_offset(const Point3d& offset_m) { output_offset_m_ = offset_m; }
