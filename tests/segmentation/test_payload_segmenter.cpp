@@ -318,7 +318,9 @@ TEST(PayloadSegmenter, BandSupportDropsBushesAndKeepsEveryStem) {
                 seg.clusters().size(), e.false_positives, e.bush_false_positives,
                 static_cast<unsigned long long>(r.value().unsupported_candidates));
     fp_by_bands[bands - 1] = e.false_positives;
-    if (bands == 1) EXPECT_EQ(r.value().unsupported_candidates, 0u);
+    if (bands == 1) {
+      EXPECT_EQ(r.value().unsupported_candidates, 0u);
+    }
     for (std::size_t s = 0; s < p.stems.size(); ++s) {
       EXPECT_EQ(e.matches_per_stem[s], 1) << "bands " << bands << " stem " << s;
     }
