@@ -37,6 +37,10 @@ struct CommandRegistration {
 #define SYLVA_REGISTER_COMMAND(order, adder) \
   static const ::sylva::cli::CommandRegistration sylva_command_registration_##adder { order, adder }
 
+/// Runs this binary with `args` and waits; returns its exit status. With a `log_path` the child's
+/// stdout and stderr go to that file (created or truncated), else they are inherited.
+int run_self(const std::vector<std::string>& args, const std::string& log_path = {});
+
 /// The configuration in `path`, or the embedded default when `path` is empty.
 Result<SylvaConfig> load_config_or_default(const std::string& path);
 

@@ -5,11 +5,7 @@
 // scenario (the paper's mixed plot: 50 m x 50 m, 70 trees) and records a walk through it,
 // `process` runs the whole method on the recording, and `eval` compares the tree list with the
 // simulator's truth and prints the accuracy table.
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -26,29 +22,12 @@ struct DemoArgs {
   std::int64_t seed = 1;
 };
 
-/// Runs this binary with `args`; returns its exit status.
-int run_self(const std::vector<std::string>& args) {
-  std::error_code ec;
-  const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
-  std::vector<char*> argv;
-  argv.push_back(const_cast<char*>(self.c_str()));
+/// Runs this binary with `args`, showing the command first; returns its exit status.
+int run_shown(const std::vector<std::string>& args) {
   std::string shown = "sylva";
-  for (const std::string& a : args) {
-    argv.push_back(const_cast<char*>(a.c_str()));
-    shown += " " + a;
-  }
-  argv.push_back(nullptr);
+  for (const std::string& a : args) shown += " " + a;
   std::printf("\n$ %s\n", shown.c_str());
-  std::fflush(stdout);
-  const pid_t pid = fork();
-  if (pid < 0) return kExitFailure;
-  if (pid == 0) {
-    execv(self.c_str(), argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  if (waitpid(pid, &status, 0) < 0) return kExitFailure;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : kExitFailure;
+  return run_self(args);
 }
 
 int run_demo(const DemoArgs& args) {
@@ -67,14 +46,14 @@ int run_demo(const DemoArgs& args) {
   std::vector<std::string> simulate = {
       "simulate", "--scenario", args.scenario, "--seed", std::to_string(args.seed),
       "--out",    sim_dir};
-  if (int s = run_self(simulate); s != kExitOk) return s;
+  if (int s = run_shown(simulate); s != kExitOk) return s;
   std::vector<std::string> process = {"process", "--recording", sim_dir + "/recording.mcap",
                                       "--out", result_dir};
   process.insert(process.end(), config_args.begin(), config_args.end());
-  if (int s = run_self(process); s != kExitOk) return s;
+  if (int s = run_shown(process); s != kExitOk) return s;
   std::vector<std::string> eval = {"eval",     "--truth", sim_dir + "/truth",   "--result",
                                    result_dir, "--out",   args.out + "/metrics"};
-  if (int s = run_self(eval); s != kExitOk) return s;
+  if (int s = run_shown(eval); s != kExitOk) return s;
   std::printf("\nsylva demo: done. Tree list: %s/trees.csv; accuracy: %s/metrics.md\n",
               result_dir.c_str(), args.out.c_str());
   return kExitOk;

@@ -20,6 +20,7 @@ struct ProcessArgs {
   std::string out;
   std::string config;
   bool no_realign = false;
+  bool odometry_only = false;
   bool reconstruct_all = false;
 };
 
@@ -82,6 +83,7 @@ int run_process(const ProcessArgs& args) {
   }
   MissionOptions options;
   options.realign_on_pose_graph = !args.no_realign;
+  options.use_pose_graph = !args.odometry_only;
   options.reconstruct_all_at_end =
       args.reconstruct_all || (!args.cloud.empty() && args.trajectory.empty());
   Mission mission;
@@ -158,6 +160,8 @@ void add_process_command(CLI::App& app, CliState& state) {
   cmd->add_flag(
       "--no-realign", args.no_realign,
       "ignore pose-graph updates in the Tree Manager (the paper's loop-closure ablation)");
+  cmd->add_flag("--odometry-only", args.odometry_only,
+                "ignore the recording's pose graph: place everything with the drifting odometry");
   cmd->add_flag("--reconstruct-all", args.reconstruct_all,
                 "at the end, reconstruct every tree even without the coverage criteria");
   cmd->callback([&state] { state.exit_status = run_process(args); });

@@ -170,6 +170,7 @@ void Mission::add_odometry(const StampedPose& pose) {
 
 void Mission::add_pose_graph(std::uint64_t version, std::span<const StampedPose> keyframes) {
   ++counters_.pose_graph_updates;
+  if (!options_.use_pose_graph) return;
   if (version <= graph_version_ && graph_version_ != 0) return;
   graph_version_ = version;
   keyframes_.assign(keyframes.begin(), keyframes.end());

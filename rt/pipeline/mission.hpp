@@ -66,6 +66,9 @@ struct MissionOptions {
   bool reconstruct_all_at_end = false;
   /// Disable the Tree Manager's realignment on pose-graph updates (the paper's Table 3 ablation).
   bool realign_on_pose_graph = true;
+  /// Ignore pose-graph updates altogether: poses are the drifting odometry (the odometry-only
+  /// case of the loop-closure study).
+  bool use_pose_graph = true;
 };
 
 class Mission {
