@@ -1,0 +1,23 @@
+# Runs a study command, then checks that it succeeded and wrote its tables and plot.
+#   cmake -DCOMMAND="a;b;c" -DOUT_DIR=DIR -DFILES="x.json;x.md;x.svg" -DMARKDOWN=x.md
+#         -DEXPECT_MARKDOWN="regex1;regex2" -P expect_study.cmake
+execute_process(COMMAND ${COMMAND} RESULT_VARIABLE status OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT "${status}" STREQUAL "0")
+  message(FATAL_ERROR "exit status ${status}, expected 0\n--- output ---\n${out}${err}")
+endif()
+foreach(f IN LISTS FILES)
+  if(NOT EXISTS "${OUT_DIR}/${f}")
+    message(FATAL_ERROR "${OUT_DIR}/${f} was not written\n--- output ---\n${out}${err}")
+  endif()
+  file(SIZE "${OUT_DIR}/${f}" size)
+  if(size EQUAL 0)
+    message(FATAL_ERROR "${OUT_DIR}/${f} is empty")
+  endif()
+endforeach()
+file(READ "${OUT_DIR}/${MARKDOWN}" md)
+foreach(regex IN LISTS EXPECT_MARKDOWN)
+  if(NOT md MATCHES "${regex}")
+    message(FATAL_ERROR "${OUT_DIR}/${MARKDOWN} does not match '${regex}'\n--- file ---\n${md}")
+  endif()
+endforeach()
+message(STATUS "ok: ${MARKDOWN} and ${FILES}")
