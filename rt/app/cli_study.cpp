@@ -20,6 +20,7 @@ struct StudyArgs {
   std::string config;
   double duration_s = -1.0;
   bool resimulate = false;
+  bool reuse_runs = false;
   eval::EvaluationOptions evaluation;
 };
 
@@ -47,12 +48,13 @@ int run_study(StudyKind kind, const StudyArgs& args) {
   options.config = args.config;
   options.duration_s = args.duration_s;
   options.resimulate = args.resimulate;
+  options.reuse_runs = args.reuse_runs;
   options.evaluation = args.evaluation;
 
   std::vector<study::Variant> variants;
   switch (kind) {
     case StudyKind::kAccuracy:
-      variants = {{"default", "default", {}}};
+      variants = {{"default", "default", {}, ""}};
       break;
     case StudyKind::kLoopClosure:
       variants = study::loop_closure_variants();
@@ -67,7 +69,7 @@ int run_study(StudyKind kind, const StudyArgs& args) {
       break;
     }
     case StudyKind::kCoverage:
-      variants = {{"reconstruct-all", "reconstruct all", {"--reconstruct-all"}}};
+      variants = {{"reconstruct-all", "reconstruct all", {"--reconstruct-all"}, ""}};
       break;
   }
   const auto progress = [](const std::string& line) {
@@ -125,6 +127,9 @@ void add_study_options(CLI::App* cmd, StudyArgs& args, const char* default_out) 
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--resimulate", args.resimulate,
                 "simulate again even when the folder holds a matching simulation");
+  cmd->add_flag("--reuse-runs", args.reuse_runs,
+                "keep results already in the folder that were made with the same arguments "
+                "(resume an interrupted study; stale if the binary changed)");
   cmd->add_option("--match-radius-m", args.evaluation.match_radius_m,
                   "XY radius within which a detection matches a true tree (m)")
       ->capture_default_str();

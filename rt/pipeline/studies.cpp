@@ -423,10 +423,10 @@ Result<std::vector<PlotRun>> run_grid(const std::string& study_name, const Study
       auto truth = eval::read_truth(sim_dir + "/truth");
       if (!truth) return fail(truth.error().code, "truth: " + truth.error().describe());
       for (const Variant& v : variants) {
-        const std::string result_dir = options.out_dir + "/runs/" + study_name + "/" + scenario +
-                                       "-seed" + std::to_string(seed) + "-" + v.name;
+        const std::string result_dir = options.out_dir + "/runs/" + scenario + "-seed" +
+                                       std::to_string(seed) + "-" +
+                                       (v.folder.empty() ? v.name : v.folder);
         STUDY_TRY(make_dirs(result_dir));
-        progress(step + "process (" + v.label + ")");
         std::vector<std::string> args = {"process", "--recording", sim_dir + "/recording.mcap",
                                          "--out", result_dir};
         const bool own_config = std::find(v.process_args.begin(), v.process_args.end(),
@@ -437,10 +437,22 @@ Result<std::vector<PlotRun>> run_grid(const std::string& study_name, const Study
         }
         args.insert(args.end(), v.process_args.begin(), v.process_args.end());
         const std::string log = result_dir + "/process.log";
-        if (const int status = run(args, log); status != 0) {
-          return fail(ErrorCode::kIo, "study " + study_name + ": " + tag + " (" + v.label +
-                                          "): sylva process failed with status " +
-                                          std::to_string(status) + "; see " + log);
+        const std::string run_marker_path = result_dir + "/study_run.txt";
+        std::string run_marker;
+        for (const std::string& a : args) run_marker += a + "\n";
+        if (options.reuse_runs && read_text(run_marker_path) == run_marker &&
+            exists(result_dir + "/trees.csv")) {
+          progress(step + "reusing the result in " + result_dir);
+        } else {
+          std::error_code ec;
+          fs::remove(run_marker_path, ec);
+          progress(step + "process (" + v.label + ")");
+          if (const int status = run(args, log); status != 0) {
+            return fail(ErrorCode::kIo, "study " + study_name + ": " + tag + " (" + v.label +
+                                            "): sylva process failed with status " +
+                                            std::to_string(status) + "; see " + log);
+          }
+          STUDY_TRY(write_text(run_marker_path, run_marker));
         }
         auto result = eval::read_result(result_dir);
         if (!result) return fail(result.error().code, "result: " + result.error().describe());
@@ -472,9 +484,9 @@ Result<std::vector<PlotRun>> run_grid(const std::string& study_name, const Study
 // ---- Variants ---------------------------------------------------------------------------------
 
 std::vector<Variant> loop_closure_variants() {
-  return {{"realign", "w/ loop closures (realigned)", {}},
-          {"no-realign", "w/o loop closures (no realignment)", {"--no-realign"}},
-          {"odometry-only", "odometry only (no pose graph)", {"--odometry-only"}}};
+  return {{"realign", "w/ loop closures (realigned)", {}, "default"},
+          {"no-realign", "w/o loop closures (no realignment)", {"--no-realign"}, ""},
+          {"odometry-only", "odometry only (no pose graph)", {"--odometry-only"}, ""}};
 }
 
 Result<std::vector<Variant>> fitter_variants(const std::string& base, const std::string& out_dir) {
@@ -500,7 +512,13 @@ Result<std::vector<Variant>> fitter_variants(const std::string& base, const std:
     config.method.reconstruction.fitter = f.kind;
     const std::string path = out_dir + "/config-" + f.name + ".toml";
     STUDY_TRY(write_text(path, format_config(config)));
-    variants.push_back({f.name, f.label, {"--config", path}});
+    // RHT on the embedded configuration is the default run, shared with the other studies.
+    if (base.empty() && f.kind == CircleFitterKind::kRht &&
+        SylvaConfig{}.method.reconstruction.fitter == CircleFitterKind::kRht) {
+      variants.push_back({f.name, f.label, {}, "default"});
+    } else {
+      variants.push_back({f.name, f.label, {"--config", path}, ""});
+    }
   }
   return variants;
 }

@@ -33,6 +33,9 @@ struct Variant {
   std::string name;                       ///< short, file-name safe: "rht", "no-realign"
   std::string label;                      ///< for tables: "RHT", "w/o loop closures"
   std::vector<std::string> process_args;  ///< extra arguments to `sylva process`
+  /// The run's folder name under OUT/runs ("" = `name`). Variants of different studies that run
+  /// the very same processing share a folder, so `--reuse-runs` computes them once.
+  std::string folder;
 };
 
 /// One evaluated run: a scenario, a seed and a variant.
@@ -58,6 +61,9 @@ struct StudyOptions {
   std::string config;        ///< base configuration file for `sylva process` ("" = embedded)
   double duration_s = -1.0;  ///< `sylva simulate --duration-s` (< 0: the whole walk)
   bool resimulate = false;   ///< simulate even when a matching simulation exists
+  /// Keep a run's result when its folder holds one made with the same arguments (resuming an
+  /// interrupted study; the results are stale if the binary changed since).
+  bool reuse_runs = false;
   eval::EvaluationOptions evaluation;
 };
 

@@ -121,20 +121,28 @@ TEST(Studies, PoolEqualsTheStatisticsOfTheUnion) {
 TEST(Studies, GridSimulatesOnceAndReusesMatchingSimulations) {
   FakeRunner fake;
   StudyOptions o = options_in("reuse");
-  auto runs = run_grid("accuracy", o, {{"default", "default", {}}}, as_run(fake), kQuiet);
+  auto runs = run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet);
   ASSERT_TRUE(runs) << runs.error().describe();
   EXPECT_EQ(runs->size(), 4U);
   EXPECT_EQ(fake.simulations, 4);
   EXPECT_EQ(fake.processes, 4);
   EXPECT_EQ(arg_after(fake.calls[0], "--seed"), "1");
   // Same folder again: only processing.
-  auto again = run_grid("accuracy", o, {{"default", "default", {}}}, as_run(fake), kQuiet);
+  auto again = run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet);
   ASSERT_TRUE(again);
   EXPECT_EQ(fake.simulations, 4);
   EXPECT_EQ(fake.processes, 8);
+  // Resuming: results made with the same arguments are kept.
+  o.reuse_runs = true;
+  ASSERT_TRUE(run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet));
+  EXPECT_EQ(fake.processes, 8);
+  ASSERT_TRUE(
+      run_grid("accuracy", o, {{"other", "other", {"--no-realign"}, ""}}, as_run(fake), kQuiet));
+  EXPECT_EQ(fake.processes, 12);
+  o.reuse_runs = false;
   // A different walk duration is a different simulation.
   o.duration_s = 30.0;
-  ASSERT_TRUE(run_grid("accuracy", o, {{"default", "default", {}}}, as_run(fake), kQuiet));
+  ASSERT_TRUE(run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet));
   EXPECT_EQ(fake.simulations, 8);
   EXPECT_EQ(arg_after(fake.calls.back(), "--out").empty(), false);
 }
@@ -143,7 +151,7 @@ TEST(Studies, AFailedProcessNamesTheRunAndItsLog) {
   FakeRunner fake;
   fake.fail_process = 1;
   StudyOptions o = options_in("fail");
-  auto runs = run_grid("accuracy", o, {{"default", "default", {}}}, as_run(fake), kQuiet);
+  auto runs = run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet);
   ASSERT_FALSE(runs);
   EXPECT_NE(runs.error().message.find("conifer seed 2"), std::string::npos) << runs.error().message;
   EXPECT_NE(runs.error().message.find("status 3"), std::string::npos);
@@ -155,7 +163,7 @@ TEST(Studies, AccuracyTableFlagsTargetsMetAndNotMet) {
     FakeRunner fake;
     fake.dbh_error_m = error_m;
     StudyOptions o = options_in("accuracy");
-    auto runs = run_grid("accuracy", o, {{"default", "default", {}}}, as_run(fake), kQuiet);
+    auto runs = run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet);
     ASSERT_TRUE(runs) << runs.error().describe();
     auto md = write_accuracy(*runs, o);
     ASSERT_TRUE(md) << md.error().describe();
@@ -204,7 +212,7 @@ TEST(Studies, CoverageBucketsPoolOverRuns) {
   fake.dbh_error_m = 0.01;
   StudyOptions o = options_in("coverage");
   auto runs =
-      run_grid("coverage", o, {{"all", "all", {"--reconstruct-all"}}}, as_run(fake), kQuiet);
+      run_grid("coverage", o, {{"all", "all", {"--reconstruct-all"}, ""}}, as_run(fake), kQuiet);
   ASSERT_TRUE(runs);
   EXPECT_EQ(arg_after(fake.calls.back(), "--recording").empty(), false);
   EXPECT_EQ(fake.calls.back().back(), "--reconstruct-all");
@@ -223,8 +231,12 @@ TEST(Studies, LoopClosureStudyHasThePapersRows) {
   o.scenarios = {"conifer"};
   o.seeds = {1};
   const auto variants = loop_closure_variants();
+  // The realigned variant is the accuracy study's default run: resumed, it is computed once.
+  ASSERT_TRUE(run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet));
+  o.reuse_runs = true;
   auto runs = run_grid("loop-closure", o, variants, as_run(fake), kQuiet);
   ASSERT_TRUE(runs);
+  EXPECT_EQ(fake.processes, 3);
   EXPECT_EQ(fake.calls[2].back(), "--no-realign");
   EXPECT_EQ(fake.calls[3].back(), "--odometry-only");
   auto md = write_loop_closure(*runs, variants, o);
