@@ -4,6 +4,11 @@
 # the Google Benchmark binaries. Run from the repository root after `make release`:
 #   bash bench/regenerate_docs.sh            (or: make docs)
 # Every figure in the two files comes from a command printed next to it; nothing is typed in.
+# The studies (the paper's Tables 2-4, Fig. 9) take long: ~30 processing runs of ~2 min each on
+# the three standard plots. Settings: SYLVA_DOCS_SCENARIOS ("conifer mixed deciduous"),
+# SYLVA_DOCS_SEEDS (accuracy study, "1,2,3"), SYLVA_DOCS_STUDY_SEEDS (the other studies, "1"),
+# SYLVA_DOCS_STUDY_ARGS (extra flags, e.g. "--reuse-runs" to keep results of an earlier run in
+# $SYLVA_DOCS_WORK/study); SYLVA_DOCS_SKIP_PERFORMANCE=1 leaves docs/PERFORMANCE.md alone.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 B=build/release
@@ -67,21 +72,50 @@ run() {  # run CMD...: prints the command and its output as a Markdown code bloc
     fi
   done
   echo
-  echo "## Simulated plots end to end (the paper's Table 2)"
+  echo "## The paper's studies on simulated plots (Tables 2, 3, 4 and Fig. 9)"
   echo
-  echo "Paper: recall 98.3 / 98.6 / 97.4 %, DBH RMSE 1.18 / 2.22 / 2.38 cm (conifer / mixed / broad-leaf)."
+  echo "Each study is one \`sylva study\` command: it simulates every scenario and seed (or reuses"
+  echo "the simulation already in its folder), runs \`sylva process\` per variant, evaluates against"
+  echo "the simulator's truth (the same code as \`sylva eval\`) and writes a table and a plot"
+  echo "(docs/STUDIES.md). The paper's figures are beside ours in every table."
   echo
-  if "$SYLVA" eval --help >/dev/null 2>&1 && "$SYLVA" simulate --help >/dev/null 2>&1; then
-    for sc in ${SYLVA_DOCS_SCENARIOS:-conifer mixed deciduous}; do
-      run "$SYLVA" simulate --scenario "$sc" --seed 1 --out "$OUT/sim-$sc"
-      run "$SYLVA" process --recording "$OUT/sim-$sc/recording.mcap" --out "$OUT/sim-$sc/result"
-      run "$SYLVA" eval --truth "$OUT/sim-$sc/truth" --result "$OUT/sim-$sc/result" --out "$OUT/sim-$sc/metrics"
+  if "$SYLVA" study --help >/dev/null 2>&1; then
+    STUDY=$OUT/study
+    mkdir -p docs/results
+    scenarios=$(echo ${SYLVA_DOCS_SCENARIOS:-conifer mixed deciduous} | tr ' ' ',')
+    for spec in "accuracy:${SYLVA_DOCS_SEEDS:-1,2,3}:accuracy:accuracy_dbh" \
+                "loop-closure:${SYLVA_DOCS_STUDY_SEEDS:-1}:loop_closure:loop_closure" \
+                "fitters:${SYLVA_DOCS_STUDY_SEEDS:-1}:fitters:fitters" \
+                "coverage:${SYLVA_DOCS_STUDY_SEEDS:-1}:coverage:coverage"; do
+      IFS=: read -r study seeds md svg <<< "$spec"
+      # shellcheck disable=SC2086  # SYLVA_DOCS_STUDY_ARGS is a list of flags (e.g. --reuse-runs)
+      cmd=("$SYLVA" study "$study" --scenarios "$scenarios" --seeds "$seeds" --out "$STUDY" \
+           ${SYLVA_DOCS_STUDY_ARGS:-})
+      echo '```'
+      echo "\$ ${cmd[*]}"
+      if "${cmd[@]}" > "$OUT/study-$study.log" 2>&1; then
+        grep -E "^study " "$OUT/study-$study.log" | tail -n 4
+        echo '```'
+        echo
+        cp "$STUDY/$svg.svg" "docs/results/$svg.svg"
+        # The study's Markdown, its headings one level down, its plot shown from docs/results.
+        sed -e 's/^# /### /' -e 's/^## /#### /' \
+            -e "s|\[$svg.svg\]($svg.svg)|[docs/results/$svg.svg](results/$svg.svg)|" "$STUDY/$md.md"
+        echo
+        echo "![$study](results/$svg.svg)"
+      else
+        tail -n 20 "$OUT/study-$study.log"
+        echo '```'
+        echo "(the study failed; its log is $OUT/study-$study.log)"
+      fi
+      echo
     done
   else
     echo "(not available in this build)"
   fi
 } > docs/RESULTS.md
 
+[ "${SYLVA_DOCS_SKIP_PERFORMANCE:-0}" = 1 ] && { echo "regenerate_docs: wrote docs/RESULTS.md"; exit 0; }
 {
   echo "# Performance: speed and memory"
   echo

@@ -6,7 +6,7 @@ endif()
 sylva_test(test_studies SOURCES pipeline/test_studies.cpp LIBS sylva_pipeline LABELS unit)
 
 # The four studies share one simulation: the accuracy study makes it (a fixture), the others
-# find it in the same folder and reuse it. 40 s of the small walk; labelled `study`, not `unit`:
+# find it in the same folder and reuse it. 25 s of the small walk; labelled `study`, not `unit`:
 # release CI runs them, the sanitizer builds do not (the binary's simulate+process is slow there;
 # the studies' own code runs under the sanitizers in test_studies).
 set(SYLVA_STUDY_DIR ${CMAKE_CURRENT_BINARY_DIR}/study_small)
@@ -14,7 +14,7 @@ function(sylva_study_test study markdown files regexes)
   string(REPLACE "-" "_" name ${study})
   add_test(NAME cli.study_${name}
            COMMAND ${CMAKE_COMMAND}
-                   "-DCOMMAND=$<TARGET_FILE:sylva>;study;${study};--scenarios;small;--seeds;1;--duration-s;40;--out;${SYLVA_STUDY_DIR}"
+                   "-DCOMMAND=$<TARGET_FILE:sylva>;study;${study};--scenarios;small;--seeds;1;--duration-s;25;--out;${SYLVA_STUDY_DIR}"
                    -DOUT_DIR=${SYLVA_STUDY_DIR} "-DFILES=${files}" -DMARKDOWN=${markdown}
                    "-DEXPECT_MARKDOWN=${regexes}" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_study.cmake)
   set_tests_properties(cli.study_${name} PROPERTIES LABELS "study" RESOURCE_LOCK sylva_study_small)
