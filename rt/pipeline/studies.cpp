@@ -818,7 +818,8 @@ Result<std::string> write_coverage(const std::vector<PlotRun>& runs, const Study
         "reconstructed too. Each matched tree falls into the 20-degree bucket of its coverage "
         "angle (trees.csv `coverage_deg`; 360 goes to 340-360). The paper instead re-ran every "
         "tree with clusters removed; here the coverage is what the walk gave each tree.\n\n"
-     << "| Coverage [deg] | Trees | DBH RMSE [cm] | DBH bias [cm] | Stem-curve samples | Stem "
+     << "| Coverage [deg] | Trees with DBH | DBH RMSE [cm] | DBH bias [cm] | Stem-curve samples | "
+        "Stem "
         "diameter RMSE [cm] |\n|---|---:|---:|---:|---:|---:|\n";
   js << "{\n  \"study\": \"coverage\",\n  \"runs\": " << runs_json(runs) << ",\n  \"buckets\": [";
   std::vector<std::string> groups;
@@ -914,7 +915,7 @@ std::string bar_chart_svg(const std::vector<std::string>& groups,
                           const std::string& y_label) {
   constexpr double kH = 380, kL = 60, kR = 20, kT = 40, kB = 70;
   const double group_w = std::max(60.0, 24.0 * static_cast<double>(series.size()) + 24.0);
-  const double kW = std::max(420.0, kL + kR + group_w * static_cast<double>(groups.size()));
+  const double kW = std::max(640.0, kL + kR + group_w * static_cast<double>(groups.size()));
   double max_v = 0.0;
   for (const auto& g : values) {
     for (double v : g) {

@@ -31,7 +31,7 @@ sylva_study_test(loop-closure loop_closure.md "loop_closure.json;loop_closure.md
 sylva_study_test(fitters fitters.md "fitters.json;fitters.md;fitters.svg;configs/config-hough.toml"
   "\\| Fitter \\| small \\[cm\\] \\| All \\[cm\\] \\| Recall \\[%\\] \\| Time per reconstruction \\[ms\\] \\|;\\| RHT \\|;\\| RANSAC\\* \\|;\\| RANSAC \\|;\\| Hough \\|")
 sylva_study_test(coverage coverage.md "coverage.json;coverage.md;coverage.svg"
-  "\\| Coverage \\[deg\\] \\| Trees \\| DBH RMSE \\[cm\\] \\| DBH bias \\[cm\\] \\| Stem-curve samples \\| Stem diameter RMSE \\[cm\\] \\|")
+  "\\| Coverage \\[deg\\] \\| Trees with DBH \\| DBH RMSE \\[cm\\] \\| DBH bias \\[cm\\] \\| Stem-curve samples \\| Stem diameter RMSE \\[cm\\] \\|")
 # A study that cannot run says why and starts nothing.
 sylva_cli_test(study_help 0 "accuracy.*loop-closure.*fitters.*coverage" study --help)
 sylva_cli_test(study_bad_config 2 "unknown_key.toml:4" study accuracy --config ${F}/unknown_key.toml --out ${CMAKE_CURRENT_BINARY_DIR}/study_bad)
