@@ -6,22 +6,33 @@ endif()
 sylva_test(test_studies SOURCES pipeline/test_studies.cpp LIBS sylva_pipeline LABELS unit)
 
 # The four studies share one simulation: the accuracy study makes it (a fixture), the others
-# find it in the same folder and reuse it. 25 s of the small walk; labelled `study`, not `unit`:
-# release CI runs them, the sanitizer builds do not (the binary's simulate+process is slow there;
-# the studies' own code runs under the sanitizers in test_studies).
+# find it in the same folder and reuse it, and with --reuse-runs also its default run (the
+# realigned loop-closure variant and RHT are the same processing). cli.study_clean first removes
+# the runs of an earlier ctest, so no result of an older binary is reused. 25 s of the small
+# walk; labelled `study`, not `unit`: release CI runs them, the sanitizer builds do not (the
+# binary's simulate+process is slow there; the studies' own code runs under the sanitizers in
+# test_studies).
 set(SYLVA_STUDY_DIR ${CMAKE_CURRENT_BINARY_DIR}/study_small)
+add_test(NAME cli.study_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${SYLVA_STUDY_DIR}/runs)
+set_tests_properties(cli.study_clean PROPERTIES LABELS "study" FIXTURES_SETUP sylva_study_clean)
 function(sylva_study_test study markdown files regexes)
   string(REPLACE "-" "_" name ${study})
+  set(reuse "")
+  if(NOT study STREQUAL "accuracy")
+    set(reuse ";--reuse-runs")
+  endif()
   add_test(NAME cli.study_${name}
            COMMAND ${CMAKE_COMMAND}
-                   "-DCOMMAND=$<TARGET_FILE:sylva>;study;${study};--scenarios;small;--seeds;1;--duration-s;25;--out;${SYLVA_STUDY_DIR}"
+                   "-DCOMMAND=$<TARGET_FILE:sylva>;study;${study};--scenarios;small;--seeds;1;--duration-s;25;--out;${SYLVA_STUDY_DIR}${reuse}"
                    -DOUT_DIR=${SYLVA_STUDY_DIR} "-DFILES=${files}" -DMARKDOWN=${markdown}
                    "-DEXPECT_MARKDOWN=${regexes}" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_study.cmake)
   set_tests_properties(cli.study_${name} PROPERTIES LABELS "study" RESOURCE_LOCK sylva_study_small)
   if(study STREQUAL "accuracy")
-    set_tests_properties(cli.study_${name} PROPERTIES FIXTURES_SETUP sylva_study_sim)
+    set_tests_properties(cli.study_${name} PROPERTIES FIXTURES_REQUIRED sylva_study_clean
+                                                      FIXTURES_SETUP sylva_study_sim)
   else()
-    set_tests_properties(cli.study_${name} PROPERTIES FIXTURES_REQUIRED sylva_study_sim)
+    set_tests_properties(cli.study_${name} PROPERTIES
+                         FIXTURES_REQUIRED "sylva_study_clean;sylva_study_sim")
   endif()
 endfunction()
 sylva_study_test(accuracy accuracy.md "accuracy.json;accuracy.md;accuracy_dbh.svg"
