@@ -7,6 +7,7 @@
 # The studies (the paper's Tables 2-4, Fig. 9) take long: ~30 processing runs of ~2 min each on
 # the three standard plots. Settings: SYLVA_DOCS_SCENARIOS ("conifer mixed deciduous"),
 # SYLVA_DOCS_SEEDS (accuracy study, "1,2,3"), SYLVA_DOCS_STUDY_SEEDS (the other studies, "1"),
+# SYLVA_DOCS_STUDY_SCENARIOS (the other studies, default SYLVA_DOCS_SCENARIOS),
 # SYLVA_DOCS_STUDY_ARGS (extra flags, e.g. "--reuse-runs" to keep results of an earlier run in
 # $SYLVA_DOCS_WORK/study); SYLVA_DOCS_SKIP_PERFORMANCE=1 leaves docs/PERFORMANCE.md alone.
 set -uo pipefail
@@ -82,12 +83,13 @@ run() {  # run CMD...: prints the command and its output as a Markdown code bloc
   if "$SYLVA" study --help >/dev/null 2>&1; then
     STUDY=$OUT/study
     mkdir -p docs/results
-    scenarios=$(echo ${SYLVA_DOCS_SCENARIOS:-conifer mixed deciduous} | tr ' ' ',')
-    for spec in "accuracy:${SYLVA_DOCS_SEEDS:-1,2,3}:accuracy:accuracy_dbh" \
-                "loop-closure:${SYLVA_DOCS_STUDY_SEEDS:-1}:loop_closure:loop_closure" \
-                "fitters:${SYLVA_DOCS_STUDY_SEEDS:-1}:fitters:fitters" \
-                "coverage:${SYLVA_DOCS_STUDY_SEEDS:-1}:coverage:coverage"; do
-      IFS=: read -r study seeds md svg <<< "$spec"
+    all=$(echo ${SYLVA_DOCS_SCENARIOS:-conifer mixed deciduous} | tr ' ' ',')
+    other=$(echo ${SYLVA_DOCS_STUDY_SCENARIOS:-${SYLVA_DOCS_SCENARIOS:-conifer mixed deciduous}} | tr ' ' ',')
+    for spec in "accuracy:$all:${SYLVA_DOCS_SEEDS:-1,2,3}:accuracy:accuracy_dbh" \
+                "loop-closure:$other:${SYLVA_DOCS_STUDY_SEEDS:-1}:loop_closure:loop_closure" \
+                "fitters:$other:${SYLVA_DOCS_STUDY_SEEDS:-1}:fitters:fitters" \
+                "coverage:$other:${SYLVA_DOCS_STUDY_SEEDS:-1}:coverage:coverage"; do
+      IFS=: read -r study scenarios seeds md svg <<< "$spec"
       # shellcheck disable=SC2086  # SYLVA_DOCS_STUDY_ARGS is a list of flags (e.g. --reuse-runs)
       cmd=("$SYLVA" study "$study" --scenarios "$scenarios" --seeds "$seeds" --out "$STUDY" \
            ${SYLVA_DOCS_STUDY_ARGS:-})
