@@ -22,6 +22,7 @@ struct ProcessArgs {
   std::string out;
   std::string config;
   bool no_realign = false;
+  bool odometry_only = false;
   bool reconstruct_all = false;
   bool covered_only = false;
   bool no_clouds = false;
@@ -91,6 +92,7 @@ int run_process(const ProcessArgs& args) {
   }
   MissionOptions options;
   options.realign_on_pose_graph = !args.no_realign;
+  options.use_pose_graph = !args.odometry_only;
   options.reconstruct_all_at_end = args.reconstruct_all || !args.covered_only ||
                                    (!args.cloud.empty() && args.trajectory.empty());
   Mission mission;
@@ -205,6 +207,8 @@ void add_process_command(CLI::App& app, CliState& state) {
   cmd->add_flag(
       "--no-realign", args.no_realign,
       "ignore pose-graph updates in the Tree Manager (the paper's loop-closure ablation)");
+  cmd->add_flag("--odometry-only", args.odometry_only,
+                "ignore the recording's pose graph: place everything with the drifting odometry");
   cmd->add_flag("--reconstruct-all", args.reconstruct_all,
                 "at the end, reconstruct every tree even without the coverage criteria (the "
                 "default; kept for scripts)");
