@@ -14,8 +14,8 @@ SequenceVerdict SequenceTracker::observe(std::int64_t sequence) {
     return SequenceVerdict::kInOrder;
   }
   const std::int64_t delta = sequence - highest_;
-  const auto threshold = static_cast<std::int64_t>(reset_threshold_);
-  if (delta > threshold || -delta > threshold) {
+  if (delta > static_cast<std::int64_t>(reset_threshold_) ||
+      -delta > static_cast<std::int64_t>(backward_reset_threshold_)) {
     ++counters_.resets;
     highest_ = sequence;
     missing_ = 0;

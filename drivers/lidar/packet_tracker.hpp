@@ -34,10 +34,14 @@ class SequenceTracker {
  public:
   static constexpr std::uint64_t kWindow = 64;
 
-  /// `reset_threshold`: a forward or backward jump of more packets than this is a restart of the
-  /// sequence, not loss.
-  explicit SequenceTracker(std::uint64_t reset_threshold = 100'000)
-      : reset_threshold_(reset_threshold) {}
+  /// `reset_threshold`: a forward jump of more packets than this is a restart of the sequence,
+  /// not loss; so is a backward jump of more than `backward_reset_threshold` (default the same;
+  /// a sender that restarts from 0, like the pose sender, wants kWindow).
+  explicit SequenceTracker(std::uint64_t reset_threshold = 100'000,
+                           std::uint64_t backward_reset_threshold = 0)
+      : reset_threshold_(reset_threshold),
+        backward_reset_threshold_(backward_reset_threshold == 0 ? reset_threshold
+                                                                : backward_reset_threshold) {}
 
   /// Accounts for one packet with (unwrapped) sequence number `sequence`. Callers drop packets
   /// judged kDuplicate or kStale.
@@ -50,6 +54,7 @@ class SequenceTracker {
 
  private:
   std::uint64_t reset_threshold_;
+  std::uint64_t backward_reset_threshold_;
   bool started_ = false;
   std::int64_t highest_ = 0;
   /// Bit i (1..63): packet highest_ - i has not arrived (counted in lost).

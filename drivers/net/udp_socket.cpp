@@ -6,6 +6,8 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -85,25 +87,9 @@ Result<UdpReceiver> UdpReceiver::open(const UdpReceiverOptions& options) {
   r.fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   if (r.fd_ < 0) return fail(ErrorCode::kIo, where + ": socket: " + errno_text(errno));
   const int one = 1;
-  // Two receivers may share a port only on purpose (tests use ephemeral ports); SO_REUSEADDR
-  // lets a restarted daemon rebind at once.
+  // SO_REUSEADDR lets a restarted daemon rebind at once.
   (void)setsockopt(r.fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-  int want = options.receive_buffer_bytes;
-  // SO_RCVBUFFORCE passes net.core.rmem_max when CAP_NET_ADMIN is held; else the capped request.
-  if (setsockopt(r.fd_, SOL_SOCKET, SO_RCVBUFFORCE, &want, sizeof(want)) != 0) {
-    if (setsockopt(r.fd_, SOL_SOCKET, SO_RCVBUF, &want, sizeof(want)) != 0) {
-      return fail(ErrorCode::kIo,
-                  where + ": SO_RCVBUF " + std::to_string(want) + ": " + errno_text(errno));
-    }
-  }
-  int granted = 0;
-  socklen_t len = sizeof(granted);
-  if (getsockopt(r.fd_, SOL_SOCKET, SO_RCVBUF, &granted, &len) == 0) r.granted_rcvbuf_ = granted;
-  if (options.kernel_timestamps) {
-    r.kernel_timestamps_ = setsockopt(r.fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof(one)) == 0;
-  }
-  r.rxq_ovfl_ = setsockopt(r.fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof(one)) == 0;
-
+  if (Status s = r.configure(where, options); !s) return std::move(s).error();
   sockaddr_in bind_to{};
   bind_to.sin_family = AF_INET;
   bind_to.sin_port = htons(options.port);
@@ -112,19 +98,71 @@ Result<UdpReceiver> UdpReceiver::open(const UdpReceiverOptions& options) {
     return fail(ErrorCode::kIo, where + ": bind: " + errno_text(errno));
   }
   sockaddr_in bound{};
-  len = sizeof(bound);
+  socklen_t len = sizeof(bound);
   if (getsockname(r.fd_, reinterpret_cast<sockaddr*>(&bound), &len) != 0) {
     return fail(ErrorCode::kIo, where + ": getsockname: " + errno_text(errno));
   }
   r.port_ = ntohs(bound.sin_port);
+  r.allocate(options);
+  return r;
+}
 
-  r.batch_ = options.batch_datagrams;
-  r.max_bytes_ = options.max_datagram_bytes;
-  r.storage_.resize(static_cast<std::size_t>(r.batch_) * r.max_bytes_);
-  r.control_.resize(static_cast<std::size_t>(r.batch_) * kControlBytes);
-  r.headers_.resize(static_cast<std::size_t>(r.batch_) *
-                    (sizeof(mmsghdr) + sizeof(iovec) + sizeof(sockaddr_in)));
-  r.datagrams_.resize(r.batch_);
+Status UdpReceiver::configure(const std::string& where, const UdpReceiverOptions& options) {
+  const int one = 1;
+  int want = options.receive_buffer_bytes;
+  // SO_RCVBUFFORCE passes net.core.rmem_max when CAP_NET_ADMIN is held; else the capped request.
+  if (setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &want, sizeof(want)) != 0) {
+    if (setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &want, sizeof(want)) != 0) {
+      return fail(ErrorCode::kIo,
+                  where + ": SO_RCVBUF " + std::to_string(want) + ": " + errno_text(errno));
+    }
+  }
+  int granted = 0;
+  socklen_t len = sizeof(granted);
+  if (getsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &granted, &len) == 0) granted_rcvbuf_ = granted;
+  if (options.kernel_timestamps) {
+    kernel_timestamps_ = setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof(one)) == 0;
+  }
+  rxq_ovfl_ = setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof(one)) == 0;
+  return ok_status();
+}
+
+void UdpReceiver::allocate(const UdpReceiverOptions& options) {
+  batch_ = options.batch_datagrams;
+  max_bytes_ = options.max_datagram_bytes;
+  storage_.resize(static_cast<std::size_t>(batch_) * max_bytes_);
+  control_.resize(static_cast<std::size_t>(batch_) * kControlBytes);
+  headers_.resize(static_cast<std::size_t>(batch_) *
+                  (sizeof(mmsghdr) + sizeof(iovec) + sizeof(sockaddr_in)));
+  datagrams_.resize(batch_);
+}
+
+Result<UdpReceiver> UdpReceiver::open_unix(const std::string& path,
+                                           const UdpReceiverOptions& options) {
+  const std::string where = "unix datagram socket " + path;
+  if (options.batch_datagrams == 0 || options.max_datagram_bytes == 0) {
+    return fail(ErrorCode::kInvalidArgument, where + ": batch and datagram sizes must be > 0");
+  }
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (path.empty() || path.size() >= sizeof(addr.sun_path)) {
+    return fail(ErrorCode::kInvalidArgument, where + ": expected a path of 1 to " +
+                                                 std::to_string(sizeof(addr.sun_path) - 1) +
+                                                 " bytes");
+  }
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  UdpReceiver r;
+  r.fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (r.fd_ < 0) return fail(ErrorCode::kIo, where + ": socket: " + errno_text(errno));
+  if (Status s = r.configure(where, options); !s) return std::move(s).error();
+  // A socket file left by a previous run would make bind fail with EADDRINUSE.
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0 && S_ISSOCK(st.st_mode)) ::unlink(path.c_str());
+  if (::bind(r.fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
+    return fail(ErrorCode::kIo, where + ": bind: " + errno_text(errno));
+  }
+  r.unix_path_ = path;
+  r.allocate(options);
   return r;
 }
 
@@ -147,6 +185,7 @@ UdpReceiver& UdpReceiver::operator=(UdpReceiver&& other) noexcept {
   headers_ = std::move(other.headers_);
   datagrams_ = std::move(other.datagrams_);
   batch_ = other.batch_;
+  unix_path_ = std::exchange(other.unix_path_, std::string());
   return *this;
 }
 
@@ -155,6 +194,8 @@ UdpReceiver::~UdpReceiver() { close_fd(); }
 void UdpReceiver::close_fd() {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
+  if (!unix_path_.empty()) ::unlink(unix_path_.c_str());
+  unix_path_.clear();
 }
 
 Result<std::span<const Datagram>> UdpReceiver::receive(int timeout_ms) {
@@ -250,6 +291,24 @@ Result<UdpSender> UdpSender::open(const std::string& host, std::uint16_t port) {
   to.sin_port = htons(port);
   to.sin_addr = *addr;
   if (::connect(s.fd_, reinterpret_cast<const sockaddr*>(&to), sizeof(to)) != 0) {
+    return fail(ErrorCode::kIo, where + ": connect: " + errno_text(errno));
+  }
+  return s;
+}
+
+Result<UdpSender> UdpSender::open_unix(const std::string& path) {
+  const std::string where = "unix datagram socket " + path;
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (path.empty() || path.size() >= sizeof(addr.sun_path)) {
+    return fail(ErrorCode::kInvalidArgument, where + ": path too long or empty");
+  }
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  UdpSender s;
+  s.destination_ = where;
+  s.fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (s.fd_ < 0) return fail(ErrorCode::kIo, where + ": socket: " + errno_text(errno));
+  if (::connect(s.fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
     return fail(ErrorCode::kIo, where + ": connect: " + errno_text(errno));
   }
   return s;

@@ -1,7 +1,7 @@
-// UDP sockets for the sensor and pose drivers: a receiver that binds, sizes its kernel buffer,
-// receives in batches (recvmmsg) with kernel receive timestamps (SO_TIMESTAMPNS, falling back to
-// a user-space CLOCK_REALTIME read when the kernel gives none) and the kernel's own drop counter
-// (SO_RXQ_OVFL); and a plain sender for tests, replay and the reference pose sender.
+// UDP (and Unix datagram) sockets for the sensor and pose drivers: a receiver that binds, sizes its
+// kernel buffer, receives in batches (recvmmsg) with kernel receive timestamps (SO_TIMESTAMPNS,
+// falling back to a user-space CLOCK_REALTIME read when the kernel gives none) and the kernel's own
+// drop counter (SO_RXQ_OVFL); and a plain sender for tests, replay and the reference pose sender.
 //
 // All buffers are allocated by open(); receive() and send() do not allocate.
 #pragma once
@@ -41,6 +41,9 @@ class UdpReceiver {
  public:
   /// Creates, configures and binds the socket; fails with kIo naming the call and the address.
   static Result<UdpReceiver> open(const UdpReceiverOptions& options);
+  /// The same for a Unix datagram socket bound at `path` (a stale socket file there is removed;
+  /// bind_address and port are ignored). Datagrams carry no source address.
+  static Result<UdpReceiver> open_unix(const std::string& path, const UdpReceiverOptions& options);
 
   UdpReceiver(UdpReceiver&& other) noexcept;
   UdpReceiver& operator=(UdpReceiver&& other) noexcept;
@@ -66,6 +69,8 @@ class UdpReceiver {
  private:
   UdpReceiver() = default;
   void close_fd();
+  Status configure(const std::string& where, const UdpReceiverOptions& options);
+  void allocate(const UdpReceiverOptions& options);
 
   int fd_ = -1;
   std::uint16_t port_ = 0;
@@ -81,6 +86,7 @@ class UdpReceiver {
   std::vector<std::byte> headers_;  ///< mmsghdr[batch], iovec[batch], sockaddr_in[batch]
   std::vector<Datagram> datagrams_;
   std::uint32_t batch_ = 0;
+  std::string unix_path_;  ///< unlinked on destruction
 };
 
 /// A connected UDP socket that sends datagrams to one destination.
@@ -88,6 +94,8 @@ class UdpSender {
  public:
   /// `host` is a dotted IPv4 address or a name resolvable without allocation concerns (start-up).
   static Result<UdpSender> open(const std::string& host, std::uint16_t port);
+  /// A sender to the Unix datagram socket at `path`.
+  static Result<UdpSender> open_unix(const std::string& path);
 
   UdpSender(UdpSender&& other) noexcept;
   UdpSender& operator=(UdpSender&& other) noexcept;

@@ -1,0 +1,264 @@
+// The pose wire protocol: byte layout of a known datagram, CRC check value, encode -> parse round
+// trips, fragmentation and reassembly (out of order, duplicated, abandoned, stale), every bad
+// datagram rejected with its reason, and the receiver over UDP and a Unix datagram socket.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/base/alloc_guard.hpp"
+#include "drivers/net/udp_socket.hpp"
+#include "drivers/pose/pose_protocol.hpp"
+#include "drivers/pose/pose_receiver.hpp"
+
+namespace sylva::pose {
+namespace {
+
+using Bytes = std::vector<std::byte>;
+
+StampedPose pose_at(std::int64_t i) {
+  StampedPose p;
+  p.stamp_ns = 1'700'000'000'000'000'000 + i * 100'000'000;
+  p.pose.translation_m = {0.5 * static_cast<double>(i), -1.25 * static_cast<double>(i), 0.125};
+  const double a = 0.01 * static_cast<double>(i);
+  p.pose.rotation = {std::cos(a), 0.0, 0.0, std::sin(a)};
+  return p;
+}
+
+std::vector<StampedPose> graph_of(std::size_t n) {
+  std::vector<StampedPose> k;
+  for (std::size_t i = 0; i < n; ++i) k.push_back(pose_at(static_cast<std::int64_t>(i)));
+  return k;
+}
+
+std::vector<Bytes> fragments_of(std::uint64_t version, const std::vector<StampedPose>& k,
+                                std::uint32_t first_sequence) {
+  std::vector<Bytes> out;
+  const std::size_t n = fragment_count(k.size());
+  for (std::size_t f = 0; f < n; ++f) {
+    Bytes b(kMaxDatagramBytes);
+    b.resize(encode_graph_fragment(version, k, static_cast<std::uint16_t>(f),
+                                   first_sequence + static_cast<std::uint32_t>(f), b));
+    out.push_back(b);
+  }
+  return out;
+}
+
+void expect_same(const StampedPose& a, const StampedPose& b) {
+  EXPECT_EQ(a.stamp_ns, b.stamp_ns);
+  EXPECT_EQ(a.pose.translation_m.x_m, b.pose.translation_m.x_m);
+  EXPECT_EQ(a.pose.translation_m.y_m, b.pose.translation_m.y_m);
+  EXPECT_EQ(a.pose.translation_m.z_m, b.pose.translation_m.z_m);
+  EXPECT_EQ(a.pose.rotation.w, b.pose.rotation.w);
+  EXPECT_EQ(a.pose.rotation.z, b.pose.rotation.z);
+}
+
+TEST(PoseProtocol, Crc32CheckValue) {
+  const std::string s = "123456789";
+  EXPECT_EQ(crc32(std::as_bytes(std::span(s.data(), s.size()))), 0xCBF43926u);
+}
+
+TEST(PoseProtocol, OdometryBytesAsDocumented) {
+  StampedPose p;
+  p.stamp_ns = 0x0102030405060708;
+  p.pose.translation_m = {1.0, 0.0, 0.0};
+  std::array<std::byte, kOdometryDatagramBytes> b{};
+  ASSERT_EQ(encode_odometry(p, 0xAABBCCDD, b), 84u);
+  auto u8 = [&](std::size_t i) { return static_cast<unsigned>(b[i]); };
+  EXPECT_EQ(u8(0), 'S');
+  EXPECT_EQ(u8(3), 'S');
+  EXPECT_EQ(u8(4), 1u);   // version
+  EXPECT_EQ(u8(5), 1u);   // odometry
+  EXPECT_EQ(u8(8), 64u);  // payload bytes, little endian
+  EXPECT_EQ(u8(9), 0u);
+  EXPECT_EQ(u8(12), 0xDDu);  // sequence, little endian
+  EXPECT_EQ(u8(15), 0xAAu);
+  EXPECT_EQ(u8(16), 0x08u);  // stamp, little endian
+  EXPECT_EQ(u8(23), 0x01u);
+  EXPECT_EQ(u8(24 + 6), 0xF0u);  // x = 1.0 = 0x3FF0000000000000
+  EXPECT_EQ(u8(24 + 7), 0x3Fu);
+  EXPECT_EQ(u8(48 + 7), 0x3Fu);  // qw = 1.0
+  const std::uint32_t crc = crc32(std::span<const std::byte>(b).first(80));
+  EXPECT_EQ(u8(80), crc & 0xFFu);
+  EXPECT_EQ(u8(83), crc >> 24);
+  auto m = parse(b);
+  ASSERT_TRUE(m) << m.error().describe();
+  EXPECT_EQ(m->type, MessageType::kOdometry);
+  EXPECT_EQ(m->sequence, 0xAABBCCDDu);
+  expect_same(m->odometry, p);
+}
+
+TEST(PoseProtocol, GraphRoundTripInOrderShuffledDuplicated) {
+  for (const std::size_t n :
+       {std::size_t{0}, std::size_t{1}, std::size_t{21}, std::size_t{22}, std::size_t{1000}}) {
+    const auto k = graph_of(n);
+    auto frags = fragments_of(7, k, 100);
+    EXPECT_EQ(frags.size(), fragment_count(n));
+    for (const Bytes& f : frags) EXPECT_LE(f.size(), kMaxDatagramBytes);
+    std::mt19937 rng(static_cast<unsigned>(n));
+    std::shuffle(frags.begin(), frags.end(), rng);
+    frags.insert(frags.begin() + static_cast<std::ptrdiff_t>(frags.size() / 2), frags.front());
+    PoseGraphAssembler a(2000);
+    int completed = 0;
+    for (const Bytes& b : frags) {
+      auto m = parse(b);
+      ASSERT_TRUE(m) << m.error().describe();
+      ASSERT_EQ(m->type, MessageType::kGraphFragment);
+      if (a.add(m->fragment)) {
+        ++completed;
+        EXPECT_EQ(a.graph_version(), 7u);
+        ASSERT_EQ(a.keyframes().size(), n);
+        for (std::size_t i = 0; i < n; ++i) expect_same(a.keyframes()[i], k[i]);
+      }
+    }
+    EXPECT_EQ(completed, 1) << n << " keyframes";
+    EXPECT_EQ(a.counters().duplicate_fragments + a.counters().stale_fragments, 1u);
+  }
+}
+
+TEST(PoseProtocol, NewerVersionAbandonsAnIncompleteOneAndOlderIsStale) {
+  const auto k = graph_of(50);  // 3 fragments
+  const auto v1 = fragments_of(1, k, 0), v2 = fragments_of(2, k, 3);
+  PoseGraphAssembler a(100);
+  auto add = [&](const Bytes& b) { return a.add(parse(b)->fragment); };
+  EXPECT_FALSE(add(v1[0]));
+  EXPECT_FALSE(add(v2[0]));  // v1 abandoned
+  EXPECT_FALSE(add(v1[1]));  // stale
+  EXPECT_FALSE(add(v2[1]));
+  EXPECT_TRUE(add(v2[2]));
+  EXPECT_FALSE(add(v1[2]));  // older than the completed version
+  EXPECT_EQ(a.counters().abandoned, 1u);
+  EXPECT_EQ(a.counters().stale_fragments, 2u);
+  EXPECT_EQ(a.counters().graphs, 1u);
+  PoseGraphAssembler small(10);
+  EXPECT_FALSE(small.add(parse(v1[0])->fragment));
+  EXPECT_EQ(small.counters().too_large, 1u);
+}
+
+TEST(PoseProtocol, EveryCorruptionIsRejectedWithItsReason) {
+  const auto k = graph_of(30);
+  const Bytes good = fragments_of(3, k, 0)[1];
+  ASSERT_TRUE(parse(good));
+  struct Case {
+    std::size_t at;
+    std::uint8_t value;
+    const char* reason;
+  };
+  for (const Case& c : {Case{0, 'X', "magic"}, Case{4, 2, "version 2"}, Case{5, 9, "CRC"},
+                        Case{100, 0x55, "CRC"}, Case{good.size() - 1, 0, "CRC"}}) {
+    Bytes b = good;
+    b[c.at] = static_cast<std::byte>(c.value);
+    auto m = parse(b);
+    ASSERT_FALSE(m) << c.at;
+    EXPECT_NE(m.error().describe().find(c.reason), std::string::npos) << m.error().describe();
+  }
+  // Truncated, and a length field that lies (CRC recomputed, so only the length is wrong).
+  EXPECT_FALSE(parse(std::span(good).first(good.size() - 3)));
+  EXPECT_FALSE(parse(std::span(good).first(10)));
+  Bytes lying = good;
+  lying[16 + 20] = std::byte{5};  // keyframes_in_fragment
+  const std::size_t body = lying.size() - 4;
+  const std::uint32_t crc = crc32(std::span<const std::byte>(lying).first(body));
+  for (std::size_t i = 0; i < 4; ++i)
+    lying[body + i] = static_cast<std::byte>((crc >> (8 * i)) & 0xFF);
+  auto m = parse(lying);
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.error().describe().find("do not fill"), std::string::npos) << m.error().describe();
+}
+
+TEST(PoseProtocol, ParsingAndAssemblingAllocateNothing) {
+  const auto k = graph_of(100);
+  const auto frags = fragments_of(1, k, 0);
+  PoseGraphAssembler a(200);
+  int done = 0;
+  EXPECT_EQ(alloc_guard::count_allocations([&] {
+              for (const Bytes& b : frags) {
+                auto m = parse(b);
+                if (m && a.add(m->fragment)) ++done;
+              }
+            }),
+            0u);
+  EXPECT_EQ(done, 1);
+}
+
+TEST(PoseReceiver, CountsLossBadAndUnsupportedDatagrams) {
+  PoseReceiverOptions o;
+  o.bind_address = "127.0.0.1";
+  auto r = PoseReceiver::open(o);
+  ASSERT_TRUE(r) << r.error().describe();
+  std::vector<Bytes> stream;
+  std::array<std::byte, kOdometryDatagramBytes> odo{};
+  for (std::uint32_t i = 0; i < 10; ++i) {
+    if (i == 4) continue;  // lost
+    encode_odometry(pose_at(i), i, odo);
+    stream.emplace_back(odo.begin(), odo.end());
+  }
+  for (const Bytes& f : fragments_of(1, graph_of(45), 10)) stream.push_back(f);  // 3 fragments
+  Bytes bad = stream[0];
+  bad[20] = std::byte{0x77};  // CRC fails
+  stream.push_back(bad);
+  Bytes v2 = stream[1];
+  v2[4] = std::byte{2};
+  stream.push_back(v2);
+  auto s = net::UdpSender::open("127.0.0.1", r->port());
+  ASSERT_TRUE(s);
+  for (const Bytes& b : stream) ASSERT_TRUE(s->send(b));
+  std::vector<StampedPose> odometry;
+  std::size_t graphs = 0, keyframes = 0;
+  for (int i = 0; i < 40 && r->counters().datagrams < stream.size(); ++i) {
+    ASSERT_TRUE(r->poll(
+        50, [&](const StampedPose& p) { odometry.push_back(p); },
+        [&](const PoseGraphUpdate& g) {
+          ++graphs;
+          keyframes = g.keyframes.size();
+        }));
+  }
+  const PoseReceiverCounters& c = r->counters();
+  EXPECT_EQ(c.datagrams, stream.size());
+  EXPECT_EQ(c.odometry, 9u);
+  EXPECT_EQ(odometry.size(), 9u);
+  EXPECT_EQ(c.lost, 1u);
+  EXPECT_EQ(c.fragments, 3u);
+  EXPECT_EQ(graphs, 1u);
+  EXPECT_EQ(keyframes, 45u);
+  EXPECT_EQ(c.bad, 1u);
+  EXPECT_EQ(c.unsupported, 1u);
+  expect_same(odometry[4], pose_at(5));
+}
+
+TEST(PoseReceiver, UnixDatagramSocketAndASenderRestart) {
+  const std::string path = "/tmp/sylva_test_poses_" + std::to_string(::getpid()) + ".sock";
+  PoseReceiverOptions o;
+  o.unix_path = path;
+  auto r = PoseReceiver::open(o);
+  ASSERT_TRUE(r) << r.error().describe();
+  auto s = net::UdpSender::open_unix(path);
+  ASSERT_TRUE(s) << s.error().describe();
+  std::array<std::byte, kOdometryDatagramBytes> odo{};
+  std::size_t got = 0;
+  auto drain = [&] {
+    ASSERT_TRUE(r->poll(
+        0, [&](const StampedPose&) { ++got; }, [](const PoseGraphUpdate&) {}));
+  };
+  // A Unix datagram socket queues only net.unix.max_dgram_qlen (10) datagrams: drain as we go.
+  for (std::uint32_t i = 0; i < 200; ++i) {
+    encode_odometry(pose_at(i), i, odo);
+    ASSERT_TRUE(s->send(odo));
+    if (i % 5 == 4) drain();
+  }
+  for (std::uint32_t i = 0; i < 5; ++i) {  // the sender restarted: its sequence begins at 0
+    encode_odometry(pose_at(1000 + i), i, odo);
+    ASSERT_TRUE(s->send(odo));
+  }
+  drain();
+  EXPECT_EQ(got, 205u);
+  EXPECT_EQ(r->counters().lost, 0u);
+  EXPECT_EQ(r->counters().odometry, 205u);
+}
+
+}  // namespace
+}  // namespace sylva::pose
