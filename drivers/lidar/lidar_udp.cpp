@@ -10,12 +10,14 @@ namespace sylva::lidar {
 
 const char* to_string(LinkState state) {
   switch (state) {
-    case LinkState::kWaiting:
+    case LinkState::kUnknown:
       return "waiting";
     case LinkState::kUp:
       return "up";
     case LinkState::kLost:
       return "lost";
+    case LinkState::kEnded:
+      return "ended";
   }
   return "?";
 }
@@ -40,14 +42,23 @@ void LidarPacketDecoder::sync_sequence_counters() {
 
 const PacketPoints* LidarPacketDecoder::decode(std::span<const std::byte> bytes, bool truncated,
                                                StampNs host_stamp_ns) {
+  return accept(bytes, truncated, host_stamp_ns, true) ? &points_ : nullptr;
+}
+
+bool LidarPacketDecoder::check(std::span<const std::byte> bytes, bool truncated) {
+  return accept(bytes, truncated, 0, false);
+}
+
+bool LidarPacketDecoder::accept(std::span<const std::byte> bytes, bool truncated,
+                                StampNs host_stamp_ns, bool decode_points) {
   ++counters_.datagrams;
   if (truncated || bytes.size() < packet_bytes_) {
     ++counters_.truncated;
-    return nullptr;
+    return false;
   }
   if (bytes.size() > packet_bytes_) {
     ++counters_.oversized;
-    return nullptr;
+    return false;
   }
   const std::uint64_t index = counters_.datagrams - 1;
   std::int64_t sequence = 0;
@@ -57,9 +68,9 @@ const PacketPoints* LidarPacketDecoder::decode(std::span<const std::byte> bytes,
     if (!packet) {
       ++counters_.corrupt;
       last_drop_reason_ = packet.error().describe();
-      return nullptr;
+      return false;
     }
-    decoded = decode_xt32(*packet, model_, options_, points_);
+    if (decode_points) decoded = decode_xt32(*packet, model_, options_, points_);
     // A packet without the sequence flag is accounted for by position only (count it in order).
     sequence = (packet->flags & 0x01u) != 0 ? unwrapper_.unwrap(packet->udp_sequence)
                                             : static_cast<std::int64_t>(index);
@@ -68,10 +79,12 @@ const PacketPoints* LidarPacketDecoder::decode(std::span<const std::byte> bytes,
     if (!packet) {
       ++counters_.corrupt;
       last_drop_reason_ = packet.error().describe();
-      return nullptr;
+      return false;
     }
-    decoded = decode_vlp16(*packet, vlp16_packet_stamp_ns(*packet, host_stamp_ns), model_, options_,
-                           points_);
+    if (decode_points) {
+      decoded = decode_vlp16(*packet, vlp16_packet_stamp_ns(*packet, host_stamp_ns), model_,
+                             options_, points_);
+    }
     bool restarted = false;
     sequence = vlp16_sequence_.next(packet->timestamp_us,
                                     packet->return_mode == Vlp16ReturnMode::kDual, restarted);
@@ -80,13 +93,13 @@ const PacketPoints* LidarPacketDecoder::decode(std::span<const std::byte> bytes,
   if (!decoded) {
     ++counters_.corrupt;
     last_drop_reason_ = decoded.error().describe();
-    return nullptr;
+    return false;
   }
   const SequenceVerdict verdict = tracker_.observe(sequence);
   sync_sequence_counters();
-  if (verdict == SequenceVerdict::kDuplicate || verdict == SequenceVerdict::kStale) return nullptr;
+  if (verdict == SequenceVerdict::kDuplicate || verdict == SequenceVerdict::kStale) return false;
   ++counters_.packets;
-  return &points_;
+  return true;
 }
 
 Result<LidarUdpDriver> LidarUdpDriver::open(const LidarUdpOptions& options,

@@ -13,6 +13,7 @@
 
 #include "core/base/result.hpp"
 #include "drivers/hal/clock.hpp"
+#include "drivers/hal/lidar_source.hpp"
 #include "drivers/lidar/packet_points.hpp"
 #include "drivers/lidar/packet_tracker.hpp"
 #include "drivers/lidar/sensor_model.hpp"
@@ -52,6 +53,10 @@ class LidarPacketDecoder {
   const PacketPoints* decode(std::span<const std::byte> bytes, bool truncated,
                              StampNs host_stamp_ns);
 
+  /// The same checks and accounting without decoding to points (the runtime's ingest decodes):
+  /// true when the packet is to be handed on.
+  bool check(std::span<const std::byte> bytes, bool truncated);
+
   [[nodiscard]] const LidarDriverCounters& counters() const { return counters_; }
   [[nodiscard]] LidarDriverCounters& mutable_counters() { return counters_; }
   [[nodiscard]] const std::string& last_drop_reason() const { return last_drop_reason_; }
@@ -60,6 +65,9 @@ class LidarPacketDecoder {
 
  private:
   void sync_sequence_counters();
+  // Size, parse and sequence accounting; decodes into points_ when `decode_points`.
+  bool accept(std::span<const std::byte> bytes, bool truncated, StampNs host_stamp_ns,
+              bool decode_points);
 
   SensorModel model_;
   DecodeOptions options_;
@@ -72,7 +80,7 @@ class LidarPacketDecoder {
   std::string last_drop_reason_;
 };
 
-enum class LinkState : std::uint8_t { kWaiting, kUp, kLost };
+using hal::LinkState;
 const char* to_string(LinkState state);
 
 struct LidarUdpOptions {
@@ -128,7 +136,7 @@ class LidarUdpDriver {
   const hal::Clock* clock_;
   StampNs link_timeout_ns_;
   StampNs last_valid_ns_ = 0;
-  LinkState link_ = LinkState::kWaiting;
+  LinkState link_ = LinkState::kUnknown;
 };
 
 }  // namespace sylva::lidar

@@ -260,6 +260,19 @@ void PoseGraphAssembler::begin(const GraphFragment& f) {
   std::fill(have_.begin(), have_.begin() + count_, std::uint8_t{0});
 }
 
+bool PoseGraphAssembler::would_complete(const GraphFragment& f) const {
+  if (f.keyframe_total > keyframes_.size()) return false;
+  if (completed_any_ && f.graph_version <= last_completed_version_ &&
+      !(assembling_ && f.graph_version == version_)) {
+    return false;
+  }
+  if (!assembling_ || f.graph_version > version_) return f.fragment_count == 1;
+  if (f.graph_version < version_ || f.keyframe_total != total_ || f.fragment_count != count_) {
+    return false;
+  }
+  return have_[f.fragment_index] == 0 && received_ + 1 == count_;
+}
+
 bool PoseGraphAssembler::add(const GraphFragment& f) {
   ++counters_.fragments;
   if (f.keyframe_total > keyframes_.size()) {

@@ -107,6 +107,9 @@ class PoseGraphAssembler {
   /// keyframes() then hold it until the next add().
   bool add(const GraphFragment& fragment);
 
+  /// Whether add(fragment) would complete a graph (without adding it).
+  [[nodiscard]] bool would_complete(const GraphFragment& fragment) const;
+
   [[nodiscard]] std::uint64_t graph_version() const { return version_; }
   [[nodiscard]] std::span<const StampedPose> keyframes() const {
     return {keyframes_.data(), total_};

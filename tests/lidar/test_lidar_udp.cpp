@@ -17,6 +17,7 @@
 #include "drivers/lidar/lidar_udp.hpp"
 #include "drivers/lidar/packet_tracker.hpp"
 #include "drivers/lidar/pcap.hpp"
+#include "drivers/lidar/udp_lidar_source.hpp"
 #include "drivers/lidar/vlp16_encoder.hpp"
 #include "drivers/lidar/vlp16_packet.hpp"
 #include "drivers/lidar/xt32_encoder.hpp"
@@ -304,22 +305,22 @@ TEST_P(LoopbackUdp, RealRateWithFaultsCountedExactly) {
   expect_fault_counts(c, clean.size());
   EXPECT_EQ(handed, c.packets);
   EXPECT_EQ(kernel_stamped, c.packets);  // loopback delivers SO_TIMESTAMPNS
-  EXPECT_EQ(driver->link_state(), LinkState::kUp);
+  EXPECT_EQ(driver->link_state(), hal::LinkState::kUp);
   EXPECT_EQ(c.link_losses, 0u);
 
   // Silence longer than the timeout: the link is lost once; one more packet regains it.
   for (int i = 0; i < 6; ++i) ASSERT_TRUE(driver->poll(50, [](const auto&, const auto&) {}));
-  EXPECT_EQ(driver->link_state(), LinkState::kLost);
+  EXPECT_EQ(driver->link_state(), hal::LinkState::kLost);
   EXPECT_EQ(driver->counters().link_losses, 1u);
   auto sender2 = net::UdpSender::open("127.0.0.1", driver->port());
   ASSERT_TRUE(sender2);
   ASSERT_TRUE(sender2->send(clean.back()));  // a duplicate by sequence: not a valid packet...
   const auto next = encoded_packets(k.model, k.mode, clean.size() + 1);
   ASSERT_TRUE(sender2->send(next.back()));  // ...the next one is
-  for (int i = 0; i < 20 && driver->link_state() != LinkState::kUp; ++i) {
+  for (int i = 0; i < 20 && driver->link_state() != hal::LinkState::kUp; ++i) {
     ASSERT_TRUE(driver->poll(50, [](const auto&, const auto&) {}));
   }
-  EXPECT_EQ(driver->link_state(), LinkState::kUp);
+  EXPECT_EQ(driver->link_state(), hal::LinkState::kUp);
   EXPECT_EQ(driver->counters().link_regains, 1u);
 }
 
@@ -334,6 +335,66 @@ INSTANTIATE_TEST_SUITE_P(
                      "vlp16_single"},
         LoopbackCase{LidarModel::kVelodyneVlp16, ReturnMode::kDual, 1508.0, 3000, "vlp16_dual"}),
     [](const ::testing::TestParamInfo<LoopbackCase>& p) { return std::string(p.param.name); });
+
+// The hal::LidarSource back-end: the same faulty stream into small batches of runtime slots.
+TEST(UdpLidarSource, HandsOutValidPacketsIntoSlotsAndCountsTheRest) {
+  const auto clean = encoded_packets(LidarModel::kHesaiXt32, ReturnMode::kDual, 2000);
+  const auto stream = damaged(clean, kFaults);
+  hal::SteadyClock clock;
+  LidarUdpOptions options;
+  options.model = xt32_nominal_model();
+  options.socket.bind_address = "127.0.0.1";
+  options.link_timeout_s = 0.2;
+  auto source = UdpLidarSource::open(options, clock);
+  ASSERT_TRUE(source) << source.error().describe();
+  EXPECT_STREQ((*source)->sensor_model(), "hesai_xt32");
+  EXPECT_EQ((*source)->link_state(), hal::LinkState::kUnknown);
+  std::atomic<bool> done{false};
+  std::thread sender = paced_sender(stream, (*source)->port(), 5000.0, done);
+  std::vector<hal::PacketSlot> slots(16);
+  std::uint64_t handed = 0, sequence_errors = 0;
+  std::uint32_t previous = 0;
+  for (;;) {
+    auto n = (*source)->receive(slots, 50'000'000);
+    ASSERT_TRUE(n) << n.error().describe();
+    for (std::size_t i = 0; i < *n; ++i) {
+      ASSERT_EQ(slots[i].size_bytes, kXt32PacketBytes);
+      auto p = parse_xt32(slots[i].payload());
+      ASSERT_TRUE(p);
+      if (handed > 0 && p->udp_sequence <= previous) ++sequence_errors;  // the 3 swaps
+      previous = p->udp_sequence;
+      ++handed;
+    }
+    if (done.load() && *n == 0 && (*source)->driver_counters().datagrams >= stream.size()) break;
+  }
+  sender.join();
+  expect_fault_counts((*source)->driver_counters(), clean.size());
+  EXPECT_EQ(handed, clean.size() - 16u);
+  EXPECT_EQ(sequence_errors, 3u);
+  const hal::LidarSourceCounters c = (*source)->counters();
+  EXPECT_EQ(c.packets, handed);
+  EXPECT_EQ(c.bytes, handed * kXt32PacketBytes);
+  EXPECT_EQ(c.truncated_packets, 4u);
+  EXPECT_EQ((*source)->link_state(), hal::LinkState::kUp);
+  for (int i = 0; i < 6; ++i) ASSERT_TRUE((*source)->receive(slots, 50'000'000));
+  EXPECT_EQ((*source)->link_state(), hal::LinkState::kLost);
+  EXPECT_EQ((*source)->counters().link_losses, 1u);
+  // Steady state: receiving allocates nothing.
+  auto s2 = net::UdpSender::open("127.0.0.1", (*source)->port());
+  ASSERT_TRUE(s2);
+  const auto more = encoded_packets(LidarModel::kHesaiXt32, ReturnMode::kDual, 2100);
+  for (std::size_t i = 2000; i < 2100; ++i) ASSERT_TRUE(s2->send(more[i]));
+  std::size_t got = 0;
+  const auto allocations = alloc_guard::count_allocations([&] {
+    for (int i = 0; i < 50 && got < 100; ++i) {
+      auto n = (*source)->receive(slots, 20'000'000);
+      if (n) got += *n;
+    }
+  });
+  EXPECT_EQ(got, 100u);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ((*source)->link_state(), hal::LinkState::kUp);
+}
 
 TEST(UdpSocket, BindFailureNamesTheAddress) {
   net::UdpReceiverOptions o;

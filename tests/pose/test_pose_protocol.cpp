@@ -14,6 +14,7 @@
 #include "drivers/net/udp_socket.hpp"
 #include "drivers/pose/pose_protocol.hpp"
 #include "drivers/pose/pose_receiver.hpp"
+#include "drivers/pose/udp_pose_source.hpp"
 
 namespace sylva::pose {
 namespace {
@@ -258,6 +259,56 @@ TEST(PoseReceiver, UnixDatagramSocketAndASenderRestart) {
   EXPECT_EQ(got, 205u);
   EXPECT_EQ(r->counters().lost, 0u);
   EXPECT_EQ(r->counters().odometry, 205u);
+}
+
+// hal::PoseSource: the order of odometry and graph updates is kept across batches.
+TEST(UdpPoseSource, BatchesKeepTheOrderOfOdometryAndUpdates) {
+  PoseReceiverOptions o;
+  o.bind_address = "127.0.0.1";
+  auto source = UdpPoseSource::open(o);
+  ASSERT_TRUE(source) << source.error().describe();
+  auto s = net::UdpSender::open("127.0.0.1", (*source)->port());
+  ASSERT_TRUE(s);
+  std::uint32_t seq = 0;
+  std::array<std::byte, kOdometryDatagramBytes> odo{};
+  auto send_odometry = [&](std::int64_t i) {
+    encode_odometry(pose_at(i), seq++, odo);
+    ASSERT_TRUE(s->send(odo));
+  };
+  send_odometry(0);
+  send_odometry(1);
+  for (const Bytes& f : fragments_of(5, graph_of(50), seq)) ASSERT_TRUE(s->send(f));
+  seq += 3;
+  send_odometry(2);
+  Bytes bad(40, std::byte{1});
+  ASSERT_TRUE(s->send(bad));
+  std::vector<StampedPose> odometry(8), keyframes(40);  // the graph has 50: 10 do not fit
+  hal::PoseGraphUpdate graph;
+  graph.keyframes = keyframes;
+  std::vector<std::string> order;
+  for (int i = 0; i < 20 && order.size() < 3; ++i) {
+    auto b = (*source)->receive(odometry, graph, 50'000'000);
+    ASSERT_TRUE(b) << b.error().describe();
+    if (b->odometry_count > 0) order.push_back("odometry x" + std::to_string(b->odometry_count));
+    if (b->has_graph) {
+      order.push_back("graph " + std::to_string(graph.graph_version));
+      EXPECT_EQ(graph.keyframe_count, 40u);
+      EXPECT_EQ(graph.truncated_keyframes, 10u);
+      expect_same(keyframes[39], pose_at(39));
+    }
+  }
+  ASSERT_EQ(order.size(), 3u);
+  EXPECT_EQ(order[0], "odometry x2");
+  EXPECT_EQ(order[1], "graph 5");
+  EXPECT_EQ(order[2], "odometry x1");
+  auto b = (*source)->receive(odometry, graph, 20'000'000);
+  ASSERT_TRUE(b);
+  const hal::PoseSourceCounters c = (*source)->counters();
+  EXPECT_EQ(c.odometry, 3u);
+  EXPECT_EQ(c.graph_updates, 1u);
+  EXPECT_EQ(c.bad_messages, 1u);
+  EXPECT_EQ(c.truncated_updates, 1u);
+  EXPECT_EQ((*source)->receiver_counters().lost, 0u);
 }
 
 }  // namespace
