@@ -18,11 +18,17 @@ struct LidarConfig {
   std::int32_t position_port = 8308;  ///< VLP-16 position packets
   std::int32_t receive_buffer_bytes = 8 * 1024 * 1024;
   double link_timeout_s = 1.0;
+  std::int32_t receive_batch_datagrams = 64;  ///< datagrams per recvmmsg call
+  /// A sequence jump of more packets than this is a sensor restart, not loss.
+  std::int32_t sequence_reset_packets = 100'000;
 };
 
 struct PoseInputConfig {
   std::string socket_path = "/run/sylva/poses.sock";  ///< Unix datagram socket of the pose protocol
-  double hold_payload_without_pose_s = 5.0;           ///< then the payload is skipped and counted
+  std::int32_t udp_port = 0;  ///< > 0: receive the pose protocol on this UDP port instead
+  std::string bind_address = "0.0.0.0";  ///< UDP address to bind when udp_port > 0
+  std::int32_t receive_buffer_bytes = 1024 * 1024;
+  double hold_payload_without_pose_s = 5.0;  ///< then the payload is skipped and counted
 };
 
 struct OutputConfig {
@@ -32,9 +38,36 @@ struct OutputConfig {
   std::int32_t live_view_port = 8080;
 };
 
+/// The robot base's CAN bus (docs/CAN.md). Signal specs: "ID BYTE_OFFSET BYTE_LENGTH le|be u|s
+/// SCALE [OFFSET]" (drivers/can/can_mapping.hpp); empty = the signal is not mapped.
+struct CanConfig {
+  std::string interface;                 ///< SocketCAN interface (e.g. "can0"); empty = no CAN
+  std::int32_t status_frame_id = 0x5A0;  ///< sylva's status frame
+  double status_period_s = 0.1;
+  double heartbeat_timeout_s = 0.5;  ///< no heartbeat for this long = robot base lost
+  std::string heartbeat = "0x100 0 1 le u 1";
+  std::string state = "0x100 1 1 le u 1";
+  std::string battery_v = "0x101 0 2 le u 0.01";
+  std::string wheel_left_mps = "0x102 0 2 le s 0.001";
+  std::string wheel_right_mps = "0x102 2 2 le s 0.001";
+};
+
+/// Status LED, start/stop button and PPS input on a GPIO chip (libgpiod 1.6; docs/GPIO.md).
+struct GpioConfig {
+  std::string chip;            ///< e.g. "gpiochip0"; empty = no GPIO
+  std::int32_t led_line = -1;  ///< -1 = none
+  std::int32_t button_line = -1;
+  std::int32_t pps_line = -1;
+  bool led_active_low = false;
+  bool button_active_low = true;  ///< a button to ground with a pull-up
+  double button_debounce_s = 0.05;
+};
+
 struct DriversConfig {
   LidarConfig lidar;
   PoseInputConfig poses;
+  CanConfig can;
+  GpioConfig gpio;
   OutputConfig output;
 };
 

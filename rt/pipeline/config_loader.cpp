@@ -18,6 +18,8 @@
 #include <utility>
 #include <vector>
 
+#include "drivers/can/can_mapping.hpp"
+
 namespace sylva {
 namespace {
 
@@ -528,9 +530,22 @@ const std::vector<Field>& schema() {
                         "socket receive buffer"));
     s.push_back(real("lidar", "link_timeout_s", SYLVA_AT(drivers.lidar.link_timeout_s), 0.01, 60.0,
                      "no packet for this long = link lost"));
+    s.push_back(integer("lidar", "receive_batch_datagrams",
+                        SYLVA_AT(drivers.lidar.receive_batch_datagrams), 1, 1024,
+                        "datagrams per recvmmsg call"));
+    s.push_back(integer("lidar", "sequence_reset_packets",
+                        SYLVA_AT(drivers.lidar.sequence_reset_packets), 64, 1'000'000'000,
+                        "a sequence jump of more packets than this is a sensor restart, not loss"));
     // [poses]
     s.push_back(text("poses", "socket_path", SYLVA_AT(drivers.poses.socket_path),
                      "Unix datagram socket of the pose protocol"));
+    s.push_back(integer("poses", "udp_port", SYLVA_AT(drivers.poses.udp_port), 0, 65535,
+                        "> 0: receive the pose protocol on this UDP port instead of socket_path"));
+    s.push_back(text("poses", "bind_address", SYLVA_AT(drivers.poses.bind_address),
+                     "UDP address to bind when udp_port > 0"));
+    s.push_back(integer("poses", "receive_buffer_bytes",
+                        SYLVA_AT(drivers.poses.receive_buffer_bytes), 65536, 1 << 30,
+                        "socket receive buffer"));
     s.push_back(real("poses", "hold_payload_without_pose_s",
                      SYLVA_AT(drivers.poses.hold_payload_without_pose_s), 0.0, 3600.0,
                      "a payload waits this long for its poses, then is skipped and counted"));
@@ -543,6 +558,40 @@ const std::vector<Field>& schema() {
                      "address of the live view"));
     s.push_back(integer("output", "live_view_port", SYLVA_AT(drivers.output.live_view_port), 0,
                         65535, "port of the live view; 0 = off"));
+    // [can]
+    s.push_back(text("can", "interface", SYLVA_AT(drivers.can.interface),
+                     "SocketCAN interface of the robot base (e.g. \"can0\"); empty = no CAN"));
+    s.push_back(integer("can", "status_frame_id", SYLVA_AT(drivers.can.status_frame_id), 0,
+                        0x1FFFFFFF, "id of sylva's status frame (above 0x7FF: extended)"));
+    s.push_back(real("can", "status_period_s", SYLVA_AT(drivers.can.status_period_s), 0.001, 60.0,
+                     "sylva's status frame is sent this often"));
+    s.push_back(real("can", "heartbeat_timeout_s", SYLVA_AT(drivers.can.heartbeat_timeout_s), 0.001,
+                     60.0, "no heartbeat for this long = robot base lost"));
+    s.push_back(text("can", "heartbeat", SYLVA_AT(drivers.can.heartbeat),
+                     "signal spec \"ID BYTE_OFFSET BYTE_LENGTH le|be u|s SCALE [OFFSET]\"; empty = "
+                     "unmapped"));
+    s.push_back(text("can", "state", SYLVA_AT(drivers.can.state), "robot state signal spec"));
+    s.push_back(
+        text("can", "battery_v", SYLVA_AT(drivers.can.battery_v), "battery voltage signal spec"));
+    s.push_back(text("can", "wheel_left_mps", SYLVA_AT(drivers.can.wheel_left_mps),
+                     "left wheel speed signal spec"));
+    s.push_back(text("can", "wheel_right_mps", SYLVA_AT(drivers.can.wheel_right_mps),
+                     "right wheel speed signal spec"));
+    // [gpio]
+    s.push_back(text("gpio", "chip", SYLVA_AT(drivers.gpio.chip),
+                     "GPIO chip (e.g. \"gpiochip0\"); empty = no GPIO"));
+    s.push_back(integer("gpio", "led_line", SYLVA_AT(drivers.gpio.led_line), -1, 4095,
+                        "status LED line; -1 = none"));
+    s.push_back(integer("gpio", "button_line", SYLVA_AT(drivers.gpio.button_line), -1, 4095,
+                        "start/stop button line; -1 = none"));
+    s.push_back(integer("gpio", "pps_line", SYLVA_AT(drivers.gpio.pps_line), -1, 4095,
+                        "PPS input line; -1 = none"));
+    s.push_back(boolean("gpio", "led_active_low", SYLVA_AT(drivers.gpio.led_active_low),
+                        "the LED lights when the line is low"));
+    s.push_back(boolean("gpio", "button_active_low", SYLVA_AT(drivers.gpio.button_active_low),
+                        "the button pulls the line low when pressed"));
+    s.push_back(real("gpio", "button_debounce_s", SYLVA_AT(drivers.gpio.button_debounce_s), 0.0,
+                     5.0, "the button must hold its level this long to count"));
     return s;
   }();
   return fields;
@@ -571,6 +620,16 @@ Status check_cross_field(const SylvaConfig& c, const std::string& file) {
                 file + ": key 'payload.min_range_m': expected below range_crop_m (" +
                     format_real(c.method.payload.range_crop_m) + "), found " +
                     format_real(c.method.payload.min_range_m));
+  }
+  const CanConfig& can = c.drivers.can;
+  for (const auto& [key, spec] :
+       {std::pair<const char*, const std::string*>{"heartbeat", &can.heartbeat},
+        {"state", &can.state},
+        {"battery_v", &can.battery_v},
+        {"wheel_left_mps", &can.wheel_left_mps},
+        {"wheel_right_mps", &can.wheel_right_mps}}) {
+    auto parsed = can::parse_signal_spec(*spec, file + ": key 'can." + key + "'");
+    if (!parsed) return fail(ErrorCode::kConfig, parsed.error().message);
   }
   const std::string& crs = c.drivers.output.crs;
   if (crs != "local" && (crs.rfind("EPSG:", 0) != 0 || crs.size() == 5 ||

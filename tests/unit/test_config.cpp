@@ -161,3 +161,15 @@ TEST(Config, ThreadTables) {
 
 }  // namespace
 }  // namespace sylva
+
+namespace sylva {
+namespace {
+
+TEST(Config, CanSignalSpecIsCheckedWithItsKey) {
+  const Error e = load_error("config_version = 1\n[can]\nbattery_v = \"0x101 6 4 le u 0.01\"\n");
+  EXPECT_NE(e.message.find("key 'can.battery_v'"), std::string::npos) << e.message;
+  EXPECT_NE(e.message.find("byte length"), std::string::npos) << e.message;
+}
+
+}  // namespace
+}  // namespace sylva
