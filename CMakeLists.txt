@@ -23,6 +23,9 @@ option(SYLVA_BUILD_TESTS "Build the unit and integration tests" ON)
 option(SYLVA_BUILD_BENCH "Build the Google Benchmark micro benchmarks" ON)
 # A cross build for ARM robot computers proves the portable targets only (base, core, rt).
 option(SYLVA_PORTABLE_ONLY "Build only sylva_base, sylva_core, sylva_rt and their tests" OFF)
+# libFuzzer harnesses (tests/fuzz, docs/FUZZING.md): clang only; instruments every target with
+# -fsanitize=fuzzer-no-link,address,undefined. Use a build folder of its own (build/fuzz).
+option(SYLVA_FUZZ "Build the libFuzzer harnesses (clang only)" OFF)
 
 set(SYLVA_WARNINGS -Wall -Wextra -Wconversion -Wshadow -Wnon-virtual-dtor
     -Wold-style-cast -Wcast-align -Woverloaded-virtual
@@ -31,6 +34,14 @@ if(SYLVA_WERROR)
   list(APPEND SYLVA_WARNINGS -Werror)
 endif()
 
+if(SYLVA_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SYLVA_FUZZ needs clang (libFuzzer), e.g. -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(SYLVA_SANITIZE)
   add_compile_options(-fsanitize=${SYLVA_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${SYLVA_SANITIZE})

@@ -38,7 +38,7 @@ struct OutputConfig {
   std::int32_t live_view_port = 8080;
 };
 
-/// The robot base's CAN bus (docs/CAN.md). Signal specs: "ID BYTE_OFFSET BYTE_LENGTH le|be u|s
+/// The robot base's CAN bus (docs/DRIVERS.md). Signal specs: "ID BYTE_OFFSET BYTE_LENGTH le|be u|s
 /// SCALE [OFFSET]" (drivers/can/can_mapping.hpp); empty = the signal is not mapped.
 struct CanConfig {
   std::string interface;                 ///< SocketCAN interface (e.g. "can0"); empty = no CAN
@@ -52,7 +52,7 @@ struct CanConfig {
   std::string wheel_right_mps = "0x102 2 2 le s 0.001";
 };
 
-/// Status LED, start/stop button and PPS input on a GPIO chip (libgpiod 1.6; docs/GPIO.md).
+/// Status LED, start/stop button and PPS input on a GPIO chip (libgpiod 1.6; docs/DRIVERS.md).
 struct GpioConfig {
   std::string chip;            ///< e.g. "gpiochip0"; empty = no GPIO
   std::int32_t led_line = -1;  ///< -1 = none

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/base/alloc_guard.hpp"
+#include "drivers/live/live_sources.hpp"
 #include "drivers/net/udp_socket.hpp"
 #include "drivers/pose/pose_protocol.hpp"
 #include "drivers/pose/pose_receiver.hpp"
@@ -309,6 +310,25 @@ TEST(UdpPoseSource, BatchesKeepTheOrderOfOdometryAndUpdates) {
   EXPECT_EQ(c.bad_messages, 1u);
   EXPECT_EQ(c.truncated_updates, 1u);
   EXPECT_EQ((*source)->receiver_counters().lost, 0u);
+}
+
+// The live back-ends from the configuration: an ephemeral LiDAR port and a pose Unix socket.
+TEST(LiveSources, OpenFromTheConfiguration) {
+  DriversConfig c;
+  c.lidar.model = LidarModel::kVelodyneVlp16;
+  c.lidar.bind_address = "127.0.0.1";
+  c.lidar.data_port = 0;
+  c.poses.socket_path = "/tmp/sylva_test_live_" + std::to_string(::getpid()) + ".sock";
+  hal::ManualClock clock;
+  auto s = live::open_live_sources(c, 1000, clock);
+  ASSERT_TRUE(s) << s.error().describe();
+  EXPECT_STREQ(s->lidar->sensor_model(), "velodyne_vlp16");
+  EXPECT_GT(s->lidar->port(), 0);
+  c.lidar.model = LidarModel::kHesaiXt32;
+  c.lidar.calibration_file = "/nonexistent.csv";
+  auto bad = live::open_live_sources(c, 1000, clock);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().describe().find("/nonexistent.csv"), std::string::npos);
 }
 
 }  // namespace
