@@ -30,3 +30,9 @@ sylva_cli_test(config_check_out_of_range 2
 sylva_cli_test(config_check_missing_file 2 "cannot open" config check /nonexistent.toml)
 sylva_cli_test(demo_bad_config 2 "unknown_key.toml:4" demo --config ${F}/unknown_key.toml)
 sylva_cli_test(config_defaults 0 "config_version = 1" config defaults)
+# Drivers (docs/DRIVERS.md): usage errors of the HIL and socket tools, and a short soak.
+sylva_cli_test(replay_needs_a_source 2 "exactly one of --recording and --pcap" replay --udp 127.0.0.1:2368)
+sylva_cli_test(replay_bad_udp 2 "--udp: expected a port number" replay --pcap x.pcap --udp 127.0.0.1:99999)
+sylva_cli_test(send_poses_needs_a_destination 2 "exactly one of --udp HOST:PORT and --unix PATH" send-poses --tum x.tum)
+sylva_cli_test(send_poses_g2o_needs_stamps 2 "cannot open|--stamps" send-poses --g2o /nonexistent.g2o --udp 127.0.0.1:5600)
+sylva_cli_test(soak_udp_short 0 "lost 0, reordered 0.*kernel drops 0" soak-udp --sensor vlp16 --return strongest --seconds 1)
