@@ -84,6 +84,12 @@ void RevolutionAssembler::store(Slot& slot, const PacketPoints& packet, const De
   }
   LidarPoint p = point.point;
   const std::int64_t offset = packet.stamp_ns - slot.base_ns + point.point.time_offset_ns;
+  if (offset > kMaxTimeSpanNs || offset < -kMaxTimeSpanNs) {
+    // Found by fuzzing: a stamp jump made offsets overflow int32 (signed overflow in finish()).
+    ++counters_.time_jump_points;
+    ++slot.dropped;
+    return;
+  }
   slot.min_offset_ns = std::min(slot.min_offset_ns, offset);
   p.time_offset_ns = static_cast<std::int32_t>(offset);
   slot.scan.points.push_back(p);

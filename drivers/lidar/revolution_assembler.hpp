@@ -34,11 +34,18 @@ struct AssemblerCounters {
   std::uint64_t late_points = 0;      ///< belonged to a revolution already handed out
   std::uint64_t overflow_points = 0;  ///< did not fit max_points_per_scan
   std::uint64_t sequence_resets = 0;  ///< a sequence jump too large to be loss (sensor restart)
+  /// Points whose packet stamp lies more than kMaxTimeSpanNs from the revolution's first packet
+  /// (a sensor clock jump or a corrupt stamp): dropped, since their time cannot be trusted (and
+  /// would overflow the points' 32-bit time offsets).
+  std::uint64_t time_jump_points = 0;
 };
 
 class RevolutionAssembler {
  public:
   static constexpr double kCloseMarginDeg = 5.0;
+  /// A revolution takes 0.1 s at 10 Hz (0.2 s at 5 Hz); a point further than this from the
+  /// revolution's first packet has a stamp that cannot be right.
+  static constexpr std::int64_t kMaxTimeSpanNs = 1'000'000'000;
 
   /// `max_points_per_scan`: capacity of each of the two revolution buffers.
   explicit RevolutionAssembler(std::size_t max_points_per_scan);

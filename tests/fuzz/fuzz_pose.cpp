@@ -5,7 +5,7 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace sylva::pose;
-  static PoseGraphAssembler assembler(2000);
+  PoseGraphAssembler assembler(2000);  // fresh per input: crashes reproduce alone
   const auto b = sylva::fuzz::bytes(data, size);
   if (auto m = parse(b); m && m->type == MessageType::kGraphFragment) {
     (void)assembler.would_complete(m->fragment);

@@ -7,8 +7,9 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace sylva::lidar;
   static const SensorModel model = vlp16_model();
-  static LidarPacketDecoder decoder(model, DecodeOptions{});
-  static RevolutionAssembler assembler(60'000);
+  // Fresh state per input, so every crash reproduces from its input alone.
+  LidarPacketDecoder decoder(model, DecodeOptions{});
+  RevolutionAssembler assembler(20'000);
   const auto b = sylva::fuzz::bytes(data, size);
   if (auto p = parse_vlp16(b)) {
     PacketPoints points;

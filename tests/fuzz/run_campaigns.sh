@@ -15,7 +15,7 @@ fi
 root=$(cd "$(dirname "$0")/../.." && pwd)
 seeds=$root/build/fuzz/seeds
 "$root/build/release/tests/fuzz_seed_corpus" "$seeds" "$root/../shared/data" "$root" >/dev/null
-echo "| target | seconds | executions | execs/s | coverage (edges) | features | corpus | crashes/leaks/timeouts/OOM |"
+echo "| target | seconds run | executions | execs/s | coverage (edges) | features | corpus | crashes/leaks/timeouts/OOM |"
 echo "|---|---|---|---|---|---|---|---|"
 for t in "${targets[@]}"; do
   corpus=$root/build/fuzz/corpus/$t
@@ -23,9 +23,11 @@ for t in "${targets[@]}"; do
   mkdir -p "$corpus" "$artifacts"
   log=$root/build/fuzz/campaign_$t.log
   status=0
+  start=$(date +%s)
   "$root/build/fuzz/tests/fuzz_$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix="$artifacts" "$corpus" "$seeds/$t" \
     >"$log" 2>&1 || status=$?
+  elapsed=$(($(date +%s) - start))
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   last=$(grep -E '^#[0-9]+' "$log" | tail -1)
@@ -33,5 +35,5 @@ for t in "${targets[@]}"; do
   ft=$(sed -n 's/.*ft: \([0-9]*\).*/\1/p' <<<"$last")
   corp=$(sed -n 's/.*corp: \([0-9]*\/[0-9a-zA-Z]*\).*/\1/p' <<<"$last")
   found=$(find "$artifacts" -type f | wc -l)
-  echo "| $t | $seconds | $execs | $rate | $cov | $ft | $corp | $found (exit $status) |"
+  echo "| $t | $elapsed | $execs | $rate | $cov | $ft | $corp | $found (exit $status) |"
 done

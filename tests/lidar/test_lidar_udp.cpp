@@ -17,6 +17,7 @@
 #include "drivers/lidar/lidar_udp.hpp"
 #include "drivers/lidar/packet_tracker.hpp"
 #include "drivers/lidar/pcap.hpp"
+#include "drivers/lidar/revolution_assembler.hpp"
 #include "drivers/lidar/udp_lidar_source.hpp"
 #include "drivers/lidar/vlp16_encoder.hpp"
 #include "drivers/lidar/vlp16_packet.hpp"
@@ -394,6 +395,47 @@ TEST(UdpLidarSource, HandsOutValidPacketsIntoSlotsAndCountsTheRest) {
   EXPECT_EQ(got, 100u);
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ((*source)->link_state(), hal::LinkState::kUp);
+}
+
+// Found by fuzzing (tests/fuzz/regressions/*/stamp_jump_overflow): packets whose stamps jump by
+// seconds within one revolution overflowed the points' 32-bit time offsets. Such points are now
+// dropped and counted, and the revolution's times stay sane.
+TEST(Assembler, StampJumpsWithinARevolutionAreCountedNotOverflowed) {
+  RevolutionAssembler assembler(1000);
+  auto packet = [](StampNs stamp, float azimuth) {
+    PacketPoints p;
+    p.stamp_ns = stamp;
+    p.count = 1;
+    p.points[0].azimuth_deg = azimuth;
+    p.points[0].column_azimuth_deg = azimuth;
+    p.points[0].point.time_offset_ns = 1000;
+    p.first_column_azimuth_deg = azimuth;
+    p.last_column_azimuth_deg = azimuth;
+    p.column_count = 1;
+    p.block_step_deg = 0.2f;
+    return p;
+  };
+  constexpr StampNs kT = 1'700'000'000'000'000'000;
+  std::vector<Scan> scans;
+  auto keep = [&](const Scan& s) { scans.push_back(s); };
+  const StampNs jumps[] = {0, 2'100'000'000, -2'100'000'000, 4'000'000'000, 1'000'000};
+  float azimuth = 10.0f;
+  for (const StampNs j : jumps) {
+    assembler.add(packet(kT + j, azimuth), keep);
+    azimuth += 1.0f;
+  }
+  assembler.flush(keep);
+  EXPECT_EQ(assembler.counters().time_jump_points, 3u);
+  std::size_t points = 0;
+  for (const Scan& s : scans) {
+    for (const LidarPoint& p : s.points) {
+      EXPECT_GE(p.time_offset_ns, 0);
+      EXPECT_LE(p.time_offset_ns, 1'000'000'000);
+      ++points;
+    }
+    EXPECT_EQ(s.header.stamp_ns, kT + 1000);
+  }
+  EXPECT_EQ(points, 2u);
 }
 
 TEST(UdpSocket, BindFailureNamesTheAddress) {
