@@ -41,8 +41,13 @@ Result<CandumpRecord> parse_candump_line(std::string_view s, std::size_t line) {
   for (std::size_t i = 0; i < stamp.size(); ++i) {
     if (i == dot) continue;
     const char c = stamp[i];
-    if (c < '0' || c > '9' || (i < dot && sec > 9'000'000'000LL)) {
+    if (c < '0' || c > '9') {
       return bad(line, "timestamp: expected digits, found \"" + std::string(stamp) + "\"");
+    }
+    // Found by fuzzing: more digits overflowed the nanosecond stamp. 4e9 s is the year 2096.
+    if (i < dot && sec >= 400'000'000) {
+      return bad(line, "timestamp: seconds out of range (at most 3999999999), found \"" +
+                           std::string(stamp) + "\"");
     }
     if (i < dot)
       sec = sec * 10 + (c - '0');
