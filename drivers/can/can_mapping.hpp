@@ -56,6 +56,13 @@ struct RobotStatus {
   std::uint64_t short_frames = 0;  ///< a mapped id whose dlc is too short for the signal
 };
 
+/// Whether the robot base's heartbeat was received within `timeout_ns` (can.heartbeat_timeout_s)
+/// before `now_ns`, on the clock of the frames' stamps.
+inline bool heartbeat_alive(const RobotStatus& status, StampNs now_ns, StampNs timeout_ns) {
+  const auto i = static_cast<std::size_t>(RobotSignal::kHeartbeat);
+  return status.updates[i] > 0 && now_ns - status.stamp_ns[i] <= timeout_ns;
+}
+
 class CanMapping {
  public:
   CanMapping() = default;

@@ -101,6 +101,10 @@ TEST(SocketCan, SignalsFromTheMappingOverASocketPair) {
   EXPECT_DOUBLE_EQ(status.value[4], 1.5);
   EXPECT_EQ(status.unmapped_frames, 1u);
   EXPECT_EQ(status.short_frames, 1u);
+  const StampNs heard = status.stamp_ns[0];
+  EXPECT_TRUE(heartbeat_alive(status, heard + 400'000'000, 500'000'000));
+  EXPECT_FALSE(heartbeat_alive(status, heard + 600'000'000, 500'000'000));
+  EXPECT_FALSE(heartbeat_alive(RobotStatus{}, heard, 500'000'000));
   EXPECT_EQ(p.bus.counters().frames, 5u);
 }
 

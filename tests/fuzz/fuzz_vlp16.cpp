@@ -9,7 +9,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const SensorModel model = vlp16_model();
   // Fresh state per input, so every crash reproduces from its input alone.
   LidarPacketDecoder decoder(model, DecodeOptions{});
-  RevolutionAssembler assembler(20'000);
+  RevolutionAssembler assembler(4096);  // small: allocated per input
   const auto b = sylva::fuzz::bytes(data, size);
   if (auto p = parse_vlp16(b)) {
     PacketPoints points;

@@ -9,7 +9,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const SensorModel model = xt32_nominal_model();
   // Fresh state per input, so every crash reproduces from its input alone.
   LidarPacketDecoder decoder(model, DecodeOptions{});
-  RevolutionAssembler assembler(20'000);
+  RevolutionAssembler assembler(4096);  // small: allocated per input
   const auto b = sylva::fuzz::bytes(data, size);
   // The input as one packet, and as a stream of 1080-byte packets (sequence accounting).
   if (auto p = parse_xt32(b)) {

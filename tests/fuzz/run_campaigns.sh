@@ -13,9 +13,9 @@ if ((${#targets[@]} == 0)); then
   targets=(xt32 vlp16 pose can_mapping candump mcap las ply pcd toml)
 fi
 root=$(cd "$(dirname "$0")/../.." && pwd)
-seeds=$root/build/fuzz/seeds
+seeds=$root/build/fuzz/seeds_$$  # per run: campaigns may run side by side
 "$root/build/release/tests/fuzz_seed_corpus" "$seeds" "$root/../shared/data" "$root" >/dev/null
-echo "| target | seconds run | executions | execs/s | coverage (edges) | features | corpus | crashes/leaks/timeouts/OOM |"
+echo "| target | seconds run | executions | execs/s | coverage (edges) | features | corpus | new crashes/leaks/timeouts/OOM |"
 echo "|---|---|---|---|---|---|---|---|"
 for t in "${targets[@]}"; do
   corpus=$root/build/fuzz/corpus/$t
@@ -24,6 +24,7 @@ for t in "${targets[@]}"; do
   log=$root/build/fuzz/campaign_$t.log
   status=0
   start=$(date +%s)
+  marker=$(mktemp)
   "$root/build/fuzz/tests/fuzz_$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix="$artifacts" "$corpus" "$seeds/$t" \
     >"$log" 2>&1 || status=$?
@@ -34,6 +35,8 @@ for t in "${targets[@]}"; do
   cov=$(sed -n 's/.*cov: \([0-9]*\).*/\1/p' <<<"$last")
   ft=$(sed -n 's/.*ft: \([0-9]*\).*/\1/p' <<<"$last")
   corp=$(sed -n 's/.*corp: \([0-9]*\/[0-9a-zA-Z]*\).*/\1/p' <<<"$last")
-  found=$(find "$artifacts" -type f | wc -l)
+  found=$(find "$artifacts" -type f -newer "$marker" | wc -l)  # new in this run
+  rm -f "$marker"
   echo "| $t | $elapsed | $execs | $rate | $cov | $ft | $corp | $found (exit $status) |"
 done
+rm -rf "$seeds"
