@@ -6,7 +6,7 @@ JOBS ?= $(shell nproc)
 SYLVA := build/release/rt/app/sylva
 WERROR ?= $(if $(CI),ON,OFF)
 
-.PHONY: docs demo test deps deps-cross release dev tsan aarch64 test-release test-dev test-tsan test-aarch64 format format-check clean
+.PHONY: docs demo test deps deps-cross release dev tsan aarch64 test-release test-dev test-tsan test-aarch64 format format-check clean fuzz
 
 demo: deps release
 	$(SYLVA) demo
@@ -55,3 +55,12 @@ clean:
 # docs/RESULTS.md and docs/PERFORMANCE.md, regenerated from the real code paths (slow).
 docs: release
 	bash bench/regenerate_docs.sh
+
+# libFuzzer campaigns, FUZZ_SECONDS per parser (docs/FUZZING.md); not part of `make test`.
+FUZZ_SECONDS ?= 600
+FUZZ_TARGETS = fuzz_xt32 fuzz_vlp16 fuzz_pose fuzz_can_mapping fuzz_candump fuzz_mcap fuzz_las fuzz_ply fuzz_pcd fuzz_toml
+fuzz: release
+	cmake --preset fuzz >/dev/null
+	cmake --build build/fuzz -j $(JOBS) --target $(FUZZ_TARGETS)
+	cmake --build build/release -j $(JOBS) --target fuzz_seed_corpus
+	bash tests/fuzz/run_campaigns.sh $(FUZZ_SECONDS)
