@@ -2,6 +2,7 @@
 #include "drivers/net/udp_socket.hpp"
 
 #include <arpa/inet.h>
+#include <linux/sock_diag.h>
 #include <netdb.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -208,7 +209,10 @@ Result<std::span<const Datagram>> UdpReceiver::receive(int timeout_ms) {
       return fail(ErrorCode::kIo,
                   "udp port " + std::to_string(port_) + ": poll: " + errno_text(errno));
     }
-    if (rc == 0) return std::span<const Datagram>{};
+    if (rc == 0) {
+      refresh_kernel_drops();
+      return std::span<const Datagram>{};
+    }
   }
   // The header area holds batch_ mmsghdr, then batch_ iovec, then batch_ sockaddr_in; all three
   // types have alignment <= 8 and vector storage is suitably aligned for any of them.
@@ -231,8 +235,10 @@ Result<std::span<const Datagram>> UdpReceiver::receive(int timeout_ms) {
   // MSG_TRUNC: msg_len reports the datagram's real length even when it did not fit.
   const int n = ::recvmmsg(fd_, msgs, batch_, MSG_DONTWAIT | MSG_TRUNC, nullptr);
   if (n < 0) {
-    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)
+    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
+      refresh_kernel_drops();
       return std::span<const Datagram>{};
+    }
     return fail(ErrorCode::kIo,
                 "udp port " + std::to_string(port_) + ": recvmmsg: " + errno_text(errno));
   }
@@ -274,6 +280,18 @@ Result<std::span<const Datagram>> UdpReceiver::receive(int timeout_ms) {
     }
   }
   return std::span<const Datagram>(datagrams_.data(), static_cast<std::size_t>(n));
+}
+
+void UdpReceiver::refresh_kernel_drops() {
+  // SK_MEMINFO_DROPS counts every datagram the socket dropped (buffer full, and others), the
+  // same events SO_RXQ_OVFL reports per datagram; the larger of the two is the truth so far.
+  std::uint32_t info[SK_MEMINFO_VARS] = {};
+  socklen_t len = sizeof(info);
+  if (getsockopt(fd_, SOL_SOCKET, SO_MEMINFO, info, &len) == 0 &&
+      len >= sizeof(std::uint32_t) * (SK_MEMINFO_DROPS + 1)) {
+    const std::uint64_t drops = info[SK_MEMINFO_DROPS];
+    if (drops > kernel_drops_) kernel_drops_ = drops;
+  }
 }
 
 Result<UdpSender> UdpSender::open(const std::string& host, std::uint16_t port) {

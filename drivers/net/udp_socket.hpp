@@ -62,7 +62,9 @@ class UdpReceiver {
   [[nodiscard]] std::int32_t granted_receive_buffer_bytes() const { return granted_rcvbuf_; }
   /// Whether the kernel accepted SO_TIMESTAMPNS (datagrams may still lack a stamp).
   [[nodiscard]] bool kernel_timestamps() const { return kernel_timestamps_; }
-  /// Datagrams the kernel dropped because the socket buffer was full (SO_RXQ_OVFL), cumulative.
+  /// Datagrams the kernel dropped because the socket buffer was full, cumulative: from
+  /// SO_RXQ_OVFL on each datagram, and from SO_MEMINFO when a receive finds nothing (drops at
+  /// the end of a burst are followed by no datagram that could report them).
   [[nodiscard]] std::uint64_t kernel_drops() const { return kernel_drops_; }
   [[nodiscard]] int fd() const { return fd_; }
 
@@ -70,6 +72,7 @@ class UdpReceiver {
   UdpReceiver() = default;
   void close_fd();
   Status configure(const std::string& where, const UdpReceiverOptions& options);
+  void refresh_kernel_drops();
   void allocate(const UdpReceiverOptions& options);
 
   int fd_ = -1;
