@@ -4,6 +4,8 @@
 // written by sylva's writers plus the first 4 KiB of the real files, and the shipped config.
 // Nothing from ../shared/data is copied into the repository: the corpus is generated.
 //   fuzz_seed_corpus OUT SHARED_DATA SOURCE_DIR
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -171,7 +173,9 @@ void cloud_seeds(const fs::path& out, const fs::path& shared) {
   }
   cloud.offset_m = {1000.0, 2000.0, 10.0};
   if (auto las = encode_las(cloud, std::nullopt, "seed.las")) put(out / "las", "written.las", *las);
-  const fs::path tmp = fs::temp_directory_path() / "sylva_seed_cloud";
+  // Per process: the release and dev ctest runs (and parallel campaigns) generate seeds at once.
+  const fs::path tmp =
+      fs::temp_directory_path() / ("sylva_seed_cloud_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
   for (const auto& [enc, name] : {std::pair{PlyEncoding::kAscii, "ascii.ply"},
                                   std::pair{PlyEncoding::kBinaryLittleEndian, "le.ply"},
