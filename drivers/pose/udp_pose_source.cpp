@@ -112,7 +112,7 @@ Result<hal::PoseBatch> UdpPoseSource::receive(std::span<StampedPose> odometry,
   return batch;
 }
 
-hal::PoseSourceCounters UdpPoseSource::counters() const noexcept {
+hal::PoseSourceCounters UdpPoseSource::pose_counters() const noexcept {
   hal::PoseSourceCounters c;
   c.odometry = counters_.odometry;
   c.graph_updates = counters_.graphs;

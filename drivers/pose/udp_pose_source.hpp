@@ -22,7 +22,7 @@ class UdpPoseSource final : public hal::PoseSource {
 
   Result<hal::PoseBatch> receive(std::span<StampedPose> odometry, hal::PoseGraphUpdate& graph,
                                  StampNs timeout_ns) override;
-  [[nodiscard]] hal::PoseSourceCounters counters() const noexcept override;
+  [[nodiscard]] hal::PoseSourceCounters pose_counters() const noexcept override;
 
   [[nodiscard]] const PoseReceiverCounters& receiver_counters() const { return counters_; }
   [[nodiscard]] const std::string& last_drop_reason() const { return last_drop_reason_; }

@@ -304,7 +304,7 @@ TEST(UdpPoseSource, BatchesKeepTheOrderOfOdometryAndUpdates) {
   EXPECT_EQ(order[2], "odometry x1");
   auto b = (*source)->receive(odometry, graph, 20'000'000);
   ASSERT_TRUE(b);
-  const hal::PoseSourceCounters c = (*source)->counters();
+  const hal::PoseSourceCounters c = (*source)->pose_counters();
   EXPECT_EQ(c.odometry, 3u);
   EXPECT_EQ(c.graph_updates, 1u);
   EXPECT_EQ(c.bad_messages, 1u);
