@@ -103,7 +103,7 @@ struct TreeManagerConfig {
   /// a payload that sees a stem from one side at long range places its axis up to ~0.7 m off
   /// (0.5 m left such clusters as duplicate trees: precision 0.42 -> 0.54 on `mixed`, seed 1).
   double association_radius_m = 0.75;
-  double merge_distance_m = 0.5;  ///< two trees closer than this (or overlapping) merge
+  double merge_distance_m = 0.5;     ///< two trees closer than this (or overlapping) merge
   double cluster_quantum_m = 0.001;  ///< clusters stored as int16 offsets of this step
   std::uint32_t max_trees = 20'000;
   std::uint32_t max_clusters = 200'000;
