@@ -45,6 +45,6 @@ sylva_study_test(coverage coverage.md "coverage.json;coverage.md;coverage.svg"
   "\\| Coverage \\[deg\\] \\| Trees with DBH \\| DBH RMSE \\[cm\\] \\| DBH bias \\[cm\\] \\| Stem-curve samples \\| Stem diameter RMSE \\[cm\\] \\|")
 # A study that cannot run says why and starts nothing.
 sylva_cli_test(study_help 0 "accuracy.*loop-closure.*fitters.*coverage" study --help)
-sylva_cli_test(study_bad_config 2 "unknown_key.toml:4" study accuracy --config ${F}/unknown_key.toml --out ${CMAKE_CURRENT_BINARY_DIR}/study_bad)
+sylva_cli_test(study_bad_config 2 "unknown_key.toml:4" study accuracy --config ${CMAKE_CURRENT_SOURCE_DIR}/cli/fixtures/unknown_key.toml --out ${CMAKE_CURRENT_BINARY_DIR}/study_bad)
 sylva_cli_test(study_unknown_scenario 1 "sylva simulate failed with status 2; see .*simulate.log"
   study accuracy --scenarios no_such_scenario --seeds 1 --out ${CMAKE_CURRENT_BINARY_DIR}/study_unknown)

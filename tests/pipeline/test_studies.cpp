@@ -99,6 +99,10 @@ StudyOptions options_in(const std::string& name) {
   o.seeds = {1, 2};
   o.out_dir = (fs::temp_directory_path() / ("sylva_test_studies_" + name)).string();
   fs::remove_all(o.out_dir);
+  // The fake runs are laid out in the truth's own frame, with a token terrain: the alignment and
+  // the plot restriction of sylva eval are tested in tests/eval.
+  o.evaluation.align_to_truth = false;
+  o.evaluation.restrict_to_plot = false;
   return o;
 }
 
