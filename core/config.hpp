@@ -59,6 +59,9 @@ struct SegmentationConfig {
   /// this many different bands agree on its axis. Shrubs, stubs and branches show in one band; a
   /// stem of an inventory tree in all three (docs/SEGMENTATION.md, "Band support").
   std::int32_t min_supporting_bands = 2;
+  /// Candidates of two bands support each other when their axes are closer than this (or their
+  /// mean radius) at the height between the bands. Not in the paper.
+  double band_support_min_distance_m = 0.1;
   double assignment_max_distance_m = 5.0;
 };
 
@@ -94,6 +97,20 @@ struct ReconstructionConfig {
   CircleFitterKind fitter = CircleFitterKind::kRht;
   double canopy_min_height_m = 2.0;             ///< above the global terrain
   double canopy_axis_distance_diameters = 2.0;  ///< farther than this many diameters from the axis
+  // Not in the paper (docs/STEMS.md): guards of the slice tracking.
+  /// The trimmed least-squares circle may move this far from the robust fitter's (at least this,
+  /// else refine_max_drift_fraction of the radius); beyond, the robust circle stands.
+  double refine_max_drift_m = 0.02;
+  double refine_max_drift_fraction = 0.15;
+  /// The window of the initial slices around a segmentation prior: centre within this reach (or
+  /// one prior radius when larger), radius within these factors of the prior's.
+  double prior_min_reach_m = 0.2;
+  double prior_radius_low = 0.5;
+  double prior_radius_high = 2.0;
+  /// Circles farther than this from the stem's axis line (at least this, else
+  /// axis_tolerance_fraction of their radius) are dropped: tracking that followed a branch.
+  double axis_tolerance_min_m = 0.06;
+  double axis_tolerance_fraction = 0.4;
 };
 
 /// Sec. III-D, the Tree Manager.

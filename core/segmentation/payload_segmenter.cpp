@@ -71,9 +71,6 @@ Status check_config(const MethodConfig& config, std::size_t max_points) {
   return ok_status();
 }
 
-/// Two candidates closer than this (or their mean radius) at a common height describe one stem.
-constexpr double kMinSupportDistance_m = 0.1;
-
 /// Whether candidates of two different bands describe the same stem: their axes, both taken at
 /// the height halfway between the bands' middles, are within the support distance, and their
 /// radii within a factor two (taper between bands is far less, a branch beside a stem more).
@@ -87,7 +84,7 @@ bool axes_agree(const CylinderCandidate& a, const CylinderCandidate& b,
   const Point3d pb = axis_at_height(b.cylinder, z);
   const double ra = a.cylinder.radius_m, rb = b.cylinder.radius_m;
   if (ra > 2.0 * rb || rb > 2.0 * ra) return false;
-  const double tolerance = std::max(kMinSupportDistance_m, 0.5 * (ra + rb));
+  const double tolerance = std::max(seg.band_support_min_distance_m, 0.5 * (ra + rb));
   return std::hypot(pa.x_m - pb.x_m, pa.y_m - pb.y_m) <= tolerance;
 }
 

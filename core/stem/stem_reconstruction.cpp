@@ -27,19 +27,6 @@ constexpr std::uint32_t kMinSlicePoints = 5;
 constexpr std::uint32_t kInitialCandidates = 3;
 /// Points within this share of the radius of the circle count towards a slice's score.
 constexpr double kScoreBandFraction = 0.1;
-/// The trimmed least-squares circle may move this far from the robust fitter's (at least
-/// kMaxRefineDrift_m, else this share of the radius); beyond, the robust circle stands.
-constexpr double kMaxRefineDrift_m = 0.02;
-constexpr double kMaxRefineDriftFraction = 0.15;
-/// The window of the initial slices around a prior: its centre within this reach (or one prior
-/// radius when larger), its radius within these factors of the prior's.
-constexpr double kPriorMinReach_m = 0.2;
-constexpr double kPriorRadiusLow = 0.5;
-constexpr double kPriorRadiusHigh = 2.0;
-/// Circles farther than this from the stem's axis line (at least the minimum, else this share of
-/// their radius) are dropped: tracking that followed a branch or a neighbour's stem.
-constexpr double kAxisToleranceMin_m = 0.06;
-constexpr double kAxisToleranceFraction = 0.4;
 /// The axis line needs this many circles to be meaningful.
 constexpr std::size_t kMinCirclesForAxis = 4;
 /// Slack of the gate around the window (noise, bark), at least kMinBand_m.
@@ -246,8 +233,8 @@ StemReconstructor::SliceFit StemReconstructor::trimmed_bullock(const Circle& ini
   // a partial arc (one side of a stem, or two payloads' walls a few centimetres apart) lets the
   // trimmed fit walk away along the arc's normal, shrinking or growing the circle as it goes.
   const double drift_m = std::hypot(circle.cx_m - initial.cx_m, circle.cy_m - initial.cy_m);
-  if (drift_m > std::max(kMaxRefineDrift_m, kMaxRefineDriftFraction * initial.r_m) ||
-      std::abs(circle.r_m - initial.r_m) > kMaxRefineDriftFraction * initial.r_m + kMinBand_m) {
+  if (drift_m > std::max(config_.refine_max_drift_m, config_.refine_max_drift_fraction * initial.r_m) ||
+      std::abs(circle.r_m - initial.r_m) > config_.refine_max_drift_fraction * initial.r_m + kMinBand_m) {
     circle = initial;
     ++refinements_rejected_;
   }
@@ -269,8 +256,8 @@ std::uint32_t StemReconstructor::drop_circles_off_axis() {
   if (n < kMinCirclesForAxis) return 0;
   // The stem axis is nearly straight (lean plus a sweep of centimetres): the line through two
   // circles that most others lie close to. Exhaustive over pairs (a stack has tens of circles).
-  const auto tolerance = [](const StemCircle& c) {
-    return std::max(kAxisToleranceMin_m, kAxisToleranceFraction * c.r_m);
+  const auto tolerance = [this](const StemCircle& c) {
+    return std::max(config_.axis_tolerance_min_m, config_.axis_tolerance_fraction * c.r_m);
   };
   const auto off_line = [](const StemCircle& a, const StemCircle& b, const StemCircle& c) {
     const double t = (c.z_m - a.z_m) / (b.z_m - a.z_m);
@@ -426,9 +413,9 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     // Generous: the prior is one payload's axis extrapolation at a time, averaged.
     initial_window.active = true;
     initial_window.previous = prior_;
-    initial_window.max_centre_step_m = std::max(kPriorMinReach_m, prior_.r_m);
-    initial_window.radius_low = kPriorRadiusLow;
-    initial_window.radius_high = kPriorRadiusHigh;
+    initial_window.max_centre_step_m = std::max(config_.prior_min_reach_m, prior_.r_m);
+    initial_window.radius_low = config_.prior_radius_low;
+    initial_window.radius_high = config_.prior_radius_high;
   }
   for (; k < slice_count && candidates < kInitialCandidates; ++k) {
     collect_slice(clusters, slice_z(k), initial_window);

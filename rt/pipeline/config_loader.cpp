@@ -342,6 +342,9 @@ const std::vector<Field>& schema() {
     s.push_back(integer("segmentation", "min_supporting_bands",
                         SYLVA_AT(method.segmentation.min_supporting_bands), 1, 3,
                         "bands whose candidates must agree on an axis (paper: 1)"));
+    s.push_back(real("segmentation", "band_support_min_distance_m",
+                     SYLVA_AT(method.segmentation.band_support_min_distance_m), 0.0, 5.0,
+                     "band candidates whose axes are this close (or their mean radius) agree"));
     s.push_back(real("segmentation", "assignment_max_distance_m",
                      SYLVA_AT(method.segmentation.assignment_max_distance_m), 0.01, 50.0,
                      "points farther from every axis stay unassigned"));
@@ -401,6 +404,27 @@ const std::vector<Field>& schema() {
     s.push_back(real("reconstruction", "canopy_axis_distance_diameters",
                      SYLVA_AT(method.reconstruction.canopy_axis_distance_diameters), 0.0, 100.0,
                      "... and farther than this many stem diameters from the axis"));
+    s.push_back(real("reconstruction", "refine_max_drift_m",
+                     SYLVA_AT(method.reconstruction.refine_max_drift_m), 0.0, 1.0,
+                     "the trimmed circle may move this far from the robust one"));
+    s.push_back(real("reconstruction", "refine_max_drift_fraction",
+                     SYLVA_AT(method.reconstruction.refine_max_drift_fraction), 0.0, 10.0,
+                     "... or this share of its radius when larger"));
+    s.push_back(real("reconstruction", "prior_min_reach_m",
+                     SYLVA_AT(method.reconstruction.prior_min_reach_m), 0.0, 10.0,
+                     "first slices: centre within this of the segmentation prior"));
+    s.push_back(real("reconstruction", "prior_radius_low",
+                     SYLVA_AT(method.reconstruction.prior_radius_low), 0.01, 1.0,
+                     "... radius at least this fraction of the prior's"));
+    s.push_back(real("reconstruction", "prior_radius_high",
+                     SYLVA_AT(method.reconstruction.prior_radius_high), 1.0, 100.0,
+                     "... and at most this multiple of it"));
+    s.push_back(real("reconstruction", "axis_tolerance_min_m",
+                     SYLVA_AT(method.reconstruction.axis_tolerance_min_m), 0.0, 10.0,
+                     "circles farther than this from the stem axis are dropped"));
+    s.push_back(real("reconstruction", "axis_tolerance_fraction",
+                     SYLVA_AT(method.reconstruction.axis_tolerance_fraction), 0.0, 10.0,
+                     "... or this share of their radius when larger"));
     // [tree_manager] Sec. III-D
     s.push_back(real("tree_manager", "association_radius_m",
                      SYLVA_AT(method.tree_manager.association_radius_m), 0.01, 10.0,
