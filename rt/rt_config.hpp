@@ -53,6 +53,9 @@ struct SourcesConfig {
   SourceBackend backend = SourceBackend::kReplay;
   std::string replay_path;  ///< recording for the replay back-end (`sylva run --replay` overrides)
   double replay_speed = 1.0;  ///< 1 = real time, S = S x, 0 = lockstep (`--speed` overrides)
+  /// Live back-end: the mission ends after this long without a LiDAR packet or a pose (counted
+  /// from the first one); 0 = never (SIGTERM ends it).
+  double live_idle_end_s = 0.0;
 };
 
 /// Budgets `sylva bench deadline --check` enforces (issue 6 targets); a negative value = unchecked.

@@ -87,9 +87,8 @@ Result<UdpReceiver> UdpReceiver::open(const UdpReceiverOptions& options) {
   UdpReceiver r;
   r.fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   if (r.fd_ < 0) return fail(ErrorCode::kIo, where + ": socket: " + errno_text(errno));
-  const int one = 1;
-  // SO_REUSEADDR lets a restarted daemon rebind at once.
-  (void)setsockopt(r.fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+  // No SO_REUSEADDR: UDP has no TIME_WAIT to wait out, and on Linux it would let a second
+  // daemon bind the same port and silently take part of the packets.
   if (Status s = r.configure(where, options); !s) return std::move(s).error();
   sockaddr_in bind_to{};
   bind_to.sin_family = AF_INET;

@@ -1,7 +1,8 @@
 // `sylva run` (the daemon) and `sylva bench deadline` (the deadline-and-memory harness): both
 // drive the Runtime's threads from HAL back-ends chosen by the configuration ([sources]). The
-// replay back-end plays a recording at --speed; the live back-ends (UDP LiDAR, pose socket) are
-// the drivers' (issue 7) and plug in at make_sources().
+// replay back-end plays a recording at --speed; the live back-ends (the UDP LiDAR driver and the
+// pose-protocol receiver, drivers/live) are bound from [lidar] and [poses] at make_sources(). A
+// live mission ends on SIGTERM or after sources.live_idle_end_s without a packet or pose.
 //
 // Signals: the first SIGTERM or SIGINT stops ingest; what is queued is processed, Mission::finish()
 // runs and the outputs Mission::write_outputs writes are written, then exit 0. A second one exits
@@ -15,10 +16,13 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
 #include "drivers/hal/steady_clock.hpp"
+#include "drivers/live/live_sources.hpp"
 #include "drivers/replay/recording_replay.hpp"
 #include "rt/app/cli.hpp"
 #include "rt/pipeline/runtime.hpp"
@@ -63,15 +67,31 @@ struct RunOutcome {
   std::string recording;
 };
 
-/// The sources the configuration names. Only the replay back-end exists in this build.
+/// The back-ends the daemon reads: a recording replay, or the live sockets (with the idle end).
+struct Sources {
+  replay::RecordingReplay replay;
+  std::optional<live::LiveSources> live;
+  std::unique_ptr<live::IdleEnd> idle;
+  [[nodiscard]] bool is_live() const { return live.has_value(); }
+  hal::LidarSource& lidar() { return idle ? idle->lidar() : replay.lidar(); }
+  hal::PoseSource& poses() { return idle ? idle->poses() : replay.poses(); }
+};
+
+/// The sources the configuration names (--replay always means the replay back-end).
 Status make_sources(const SylvaConfig& config, const RunArgs& args, hal::Clock& clock,
-                    replay::RecordingReplay& replay, double& speed, std::string& path) {
+                    Sources& sources, double& speed, std::string& path) {
   path = args.replay.empty() ? config.runtime.sources.replay_path : args.replay;
   speed = args.speed >= 0.0 ? args.speed : config.runtime.sources.replay_speed;
   if (args.replay.empty() && config.runtime.sources.backend == SourceBackend::kLive) {
-    return fail(ErrorCode::kUnsupported,
-                "sources.backend = \"live\": the live LiDAR and pose back-ends are not in this "
-                "build yet (issue 7); use --replay REC.mcap or sources.backend = \"replay\"");
+    auto opened =
+        live::open_live_sources(config.drivers, config.runtime.memory.max_keyframes, clock);
+    if (!opened) return std::move(opened).error();
+    sources.live = std::move(*opened);
+    sources.idle = std::make_unique<live::IdleEnd>(*sources.live->lidar, *sources.live->poses,
+                                                   clock, config.runtime.sources.live_idle_end_s);
+    path = "live: " + sources.live->description;
+    speed = 1.0;
+    return {};
   }
   if (path.empty()) {
     return fail(ErrorCode::kConfig,
@@ -81,7 +101,37 @@ Status make_sources(const SylvaConfig& config, const RunArgs& args, hal::Clock& 
   replay::ReplayOptions options;
   options.speed = speed;
   options.max_keyframes = config.runtime.memory.max_keyframes;
-  return replay.open(path, clock, options);
+  return sources.replay.open(path, clock, options);
+}
+
+/// What the live drivers counted, after the run (every datagram lands in one counter).
+void print_live_counters(const char* who, const live::LiveSources& l) {
+  const lidar::LidarDriverCounters& c = l.lidar->driver_counters();
+  std::printf(
+      "  %s live lidar: %llu datagrams: %llu packets, %llu truncated, %llu oversized, %llu "
+      "corrupt, %llu duplicates, %llu stale; %llu lost, %llu reordered, %llu kernel drops, %llu "
+      "link losses\n",
+      who, static_cast<unsigned long long>(c.datagrams), static_cast<unsigned long long>(c.packets),
+      static_cast<unsigned long long>(c.truncated), static_cast<unsigned long long>(c.oversized),
+      static_cast<unsigned long long>(c.corrupt), static_cast<unsigned long long>(c.duplicates),
+      static_cast<unsigned long long>(c.stale), static_cast<unsigned long long>(c.lost),
+      static_cast<unsigned long long>(c.reordered), static_cast<unsigned long long>(c.kernel_drops),
+      static_cast<unsigned long long>(c.link_losses));
+  const pose::PoseReceiverCounters& p = l.poses->receiver_counters();
+  std::printf(
+      "  %s live poses: %llu datagrams: %llu odometry, %llu graph updates, %llu bad, %llu "
+      "unsupported, %llu truncated; %llu lost, %llu reordered, %llu duplicates\n",
+      who, static_cast<unsigned long long>(p.datagrams),
+      static_cast<unsigned long long>(p.odometry), static_cast<unsigned long long>(p.graphs),
+      static_cast<unsigned long long>(p.bad), static_cast<unsigned long long>(p.unsupported),
+      static_cast<unsigned long long>(p.truncated), static_cast<unsigned long long>(p.lost),
+      static_cast<unsigned long long>(p.reordered), static_cast<unsigned long long>(p.duplicates));
+  if (!l.lidar->last_drop_reason().empty()) {
+    std::printf("  %s live lidar: last drop: %s\n", who, l.lidar->last_drop_reason().c_str());
+  }
+  if (!l.poses->last_drop_reason().empty()) {
+    std::printf("  %s live poses: last drop: %s\n", who, l.poses->last_drop_reason().c_str());
+  }
 }
 
 RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
@@ -89,18 +139,23 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
   RunOutcome outcome;
   install_signal_handlers();  // first: a stop during start-up is a stop, not a kill
   hal::SteadyClock clock;
-  replay::RecordingReplay replay;
-  if (auto s = make_sources(config, args, clock, replay, outcome.speed, outcome.recording); !s) {
+  Sources sources;
+  if (auto s = make_sources(config, args, clock, sources, outcome.speed, outcome.recording); !s) {
     std::cerr << who << ": " << s.error().describe() << "\n";
     outcome.exit_status = kExitUsage;
     return outcome;
   }
   RuntimeOptions options;
   options.mission.reconstruct_all_at_end = args.reconstruct_all;
-  options.lockstep = replay.lockstep();
-  options.sensor_model = replay.sensor_model();
-  options.calibration_csv = replay.calibration_csv();
-  if (auto s = runtime.configure(config, options, replay.lidar(), replay.poses(), clock); !s) {
+  if (sources.is_live()) {
+    options.sensor_model = sources.live->lidar->sensor_model();
+    options.calibration_csv = sources.live->calibration_csv;
+  } else {
+    options.lockstep = sources.replay.lockstep();
+    options.sensor_model = sources.replay.sensor_model();
+    options.calibration_csv = sources.replay.calibration_csv();
+  }
+  if (auto s = runtime.configure(config, options, sources.lidar(), sources.poses(), clock); !s) {
     std::cerr << who << ": " << s.error().describe() << "\n";
     outcome.exit_status = s.error().code == ErrorCode::kCapacity ? kExitUsage : kExitFailure;
     return outcome;
@@ -148,15 +203,25 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
   const Status joined = runtime.join();
   outcome.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   outcome.process = rt::read_process_stats();
-  outcome.recording_s =
-      to_seconds(replay.report().last_log_time_ns - replay.report().first_log_time_ns);
+  if (!sources.is_live()) {
+    outcome.recording_s = to_seconds(sources.replay.report().last_log_time_ns -
+                                     sources.replay.report().first_log_time_ns);
+  }
   (void)notifier.notify("STOPPING=1\nSTATUS=writing the outputs");
+  if (sources.is_live()) {
+    if (sources.idle->ended()) {
+      std::fprintf(stderr,
+                   "%s: nothing received for %g s (sources.live_idle_end_s): mission ended\n", who,
+                   config.runtime.sources.live_idle_end_s);
+    }
+    print_live_counters(who, *sources.live);
+  }
   if (!joined) {
     std::cerr << who << ": " << joined.error().describe() << "\n";
     outcome.exit_status = kExitFailure;
   }
-  if (replay.report().truncated) {
-    std::cerr << who << ": warning: the recording is " << replay.report().truncation
+  if (!sources.is_live() && sources.replay.report().truncated) {
+    std::cerr << who << ": warning: the recording is " << sources.replay.report().truncation
               << "; processed everything before it\n";
   }
   if (!runtime.report().thread_warnings.empty()) {

@@ -481,6 +481,10 @@ const std::vector<Field>& schema() {
                      "recording of the replay back-end (sylva run --replay overrides)"));
     s.push_back(real("sources", "replay_speed", SYLVA_AT(runtime.sources.replay_speed), 0.0, 1000.0,
                      "replay speed: 1 = real time, 0 = lockstep (--speed overrides)"));
+    s.push_back(real("sources", "live_idle_end_s", SYLVA_AT(runtime.sources.live_idle_end_s), 0.0,
+                     86'400.0,
+                     "live back-end: end the mission after this long without a packet or pose; "
+                     "0 = never"));
     // [budgets] what `sylva bench deadline --check` enforces; negative = unchecked
     s.push_back(real("budgets", "payload_latency_p50_s",
                      SYLVA_AT(runtime.budgets.payload_latency_p50_s), -1.0, kBig,

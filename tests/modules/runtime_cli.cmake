@@ -1,6 +1,7 @@
 # The daemon's command line: `sylva run` against `sylva process` on the same recording, SIGTERM,
-# the budget check, `sylva bench deadline --check`, the systemd unit. One fixture recording (the
-# `small` scenario, 8 s of walk) is simulated once and shared.
+# the budget check, `sylva bench deadline --check`, the live back-end over loopback sockets, the
+# systemd unit. One fixture recording (the `small` scenario, 8 s of walk) is simulated once and
+# shared.
 if(SYLVA_PORTABLE_ONLY)
   return()
 endif()
@@ -28,17 +29,23 @@ add_test(NAME runtime.bench_check_fails_on_a_broken_budget
          COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;bench;deadline;--recording;${RT_REC};--speed;0;--config;${RT_F}/rss_budget.toml;--out;${RT_WORK}/bench.json;--check"
                  -DEXPECT_STATUS=1 "-DEXPECT_OUTPUT=budget broken: peak_rss_mb = [0-9.]+, budget 1.000.*|wrote .*bench.json.*budget broken: peak_rss_mb"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+# The live back-end end to end: `sylva replay` sends the recording over loopback UDP (packets) and
+# a Unix socket (poses) at 1x into `sylva run` with sources.backend = "live"; it ends by
+# sources.live_idle_end_s (about 15 s in release).
+add_test(NAME runtime.live_end_to_end
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/live_e2e.sh $<TARGET_FILE:sylva> ${RT_REC}
+                 ${RT_F}/test.toml ${RT_WORK}/live 1)
 set_tests_properties(runtime.run_equals_process runtime.sigterm runtime.budget_too_small
-                     runtime.bench_check_fails_on_a_broken_budget
+                     runtime.bench_check_fails_on_a_broken_budget runtime.live_end_to_end
                      PROPERTIES FIXTURES_REQUIRED rt_recording LABELS "unit;cli")
-add_test(NAME runtime.live_backend_not_built
+add_test(NAME runtime.live_bind_error_names_the_keys
          COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;run;--config;${RT_F}/live.toml"
-                 -DEXPECT_STATUS=2 "-DEXPECT_OUTPUT=live LiDAR and pose back-ends are not in this build yet"
+                 -DEXPECT_STATUS=2 "-DEXPECT_OUTPUT=lidar.bind_address:lidar.data_port = 192.0.2.1:2368: udp 192.0.2.1:2368: bind: "
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
 add_test(NAME runtime.systemd_unit_verifies
          COMMAND ${CMAKE_COMMAND} -DUNIT=${PROJECT_SOURCE_DIR}/config/systemd/sylva.service
                  -DSYLVA=$<TARGET_FILE:sylva> -DWORK=${RT_WORK}/systemd
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/systemd_verify.cmake)
-set_tests_properties(runtime.live_backend_not_built runtime.systemd_unit_verifies
+set_tests_properties(runtime.live_bind_error_names_the_keys runtime.systemd_unit_verifies
                      PROPERTIES LABELS "unit;cli")
 set_tests_properties(runtime.systemd_unit_verifies PROPERTIES SKIP_RETURN_CODE 77)

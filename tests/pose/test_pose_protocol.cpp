@@ -331,5 +331,126 @@ TEST(LiveSources, OpenFromTheConfiguration) {
   EXPECT_NE(bad.error().describe().find("/nonexistent.csv"), std::string::npos);
 }
 
+// A socket that cannot be bound is an error naming the configuration keys.
+TEST(LiveSources, BindErrorsNameTheConfigurationKeys) {
+  DriversConfig c;
+  c.lidar.bind_address = "127.0.0.1";
+  c.lidar.data_port = 0;
+  c.poses.bind_address = "127.0.0.1";
+  c.poses.udp_port = 0;
+  c.poses.socket_path = "/nonexistent-dir/poses.sock";
+  hal::ManualClock clock;
+  auto bad_pose = live::open_live_sources(c, 1000, clock);
+  ASSERT_FALSE(bad_pose);
+  EXPECT_NE(bad_pose.error().describe().find("poses.socket_path = \"/nonexistent-dir/poses.sock\""),
+            std::string::npos)
+      << bad_pose.error().describe();
+  // A port already taken: the LiDAR port, then the pose port.
+  net::UdpReceiverOptions taken_options;
+  taken_options.bind_address = "127.0.0.1";
+  taken_options.port = 0;
+  auto taken = net::UdpReceiver::open(taken_options);
+  ASSERT_TRUE(taken) << taken.error().describe();
+  c.lidar.data_port = taken->port();
+  auto bad_lidar = live::open_live_sources(c, 1000, clock);
+  ASSERT_FALSE(bad_lidar);
+  const std::string lidar_text = bad_lidar.error().describe();
+  EXPECT_NE(lidar_text.find("lidar.bind_address:lidar.data_port = 127.0.0.1:" +
+                            std::to_string(taken->port())),
+            std::string::npos)
+      << lidar_text;
+  EXPECT_NE(lidar_text.find("bind"), std::string::npos) << lidar_text;
+  c.lidar.data_port = 0;
+  c.poses.udp_port = taken->port();
+  auto bad_udp_pose = live::open_live_sources(c, 1000, clock);
+  ASSERT_FALSE(bad_udp_pose);
+  EXPECT_NE(bad_udp_pose.error().describe().find("poses.bind_address:poses.udp_port = 127.0.0.1:" +
+                                                 std::to_string(taken->port())),
+            std::string::npos)
+      << bad_udp_pose.error().describe();
+}
+
+// Scripted sources for IdleEnd: each receive() hands out the next count (packets / odometry).
+class ScriptedLidar final : public hal::LidarSource {
+ public:
+  std::vector<std::size_t> script;
+  std::size_t calls = 0;
+  Result<std::size_t> receive(std::span<hal::PacketSlot>, StampNs) override {
+    const std::size_t n = calls < script.size() ? script[calls] : 0;
+    ++calls;
+    return n;
+  }
+  [[nodiscard]] hal::LinkState link_state() const noexcept override { return hal::LinkState::kUp; }
+  [[nodiscard]] hal::LidarSourceCounters counters() const noexcept override { return {}; }
+  [[nodiscard]] const char* sensor_model() const noexcept override { return "hesai_xt32"; }
+};
+class ScriptedPoses final : public hal::PoseSource {
+ public:
+  std::vector<std::size_t> script;
+  std::size_t calls = 0;
+  Result<hal::PoseBatch> receive(std::span<StampedPose>, hal::PoseGraphUpdate&, StampNs) override {
+    hal::PoseBatch b;
+    b.odometry_count = calls < script.size() ? script[calls] : 0;
+    ++calls;
+    return b;
+  }
+  [[nodiscard]] hal::PoseSourceCounters pose_counters() const noexcept override { return {}; }
+};
+
+// The live mission ends after the configured idle time, counted from the last packet or pose and
+// only once something has arrived; 0 never ends it.
+TEST(LiveSources, IdleEndAfterTheConfiguredQuietTime) {
+  hal::ManualClock clock(1'000'000'000);
+  ScriptedLidar lidar;
+  ScriptedPoses poses;
+  lidar.script = {0, 0, 5, 0, 0, 0, 0};
+  poses.script = {0, 0, 0, 0, 2, 0, 0};
+  live::IdleEnd idle(lidar, poses, clock, 1.5);
+  std::vector<hal::PacketSlot> slots(4);
+  std::vector<StampedPose> odometry(4);
+  hal::PoseGraphUpdate graph;
+  const auto step = [&](StampNs advance_ns) {
+    clock.advance_ns(advance_ns);
+    auto l = idle.lidar().receive(slots, 0);
+    EXPECT_TRUE(l);
+    auto p = idle.poses().receive(odometry, graph, 0);
+    EXPECT_TRUE(p);
+    return p && p->ended;
+  };
+  // Nothing received yet: 10 s of silence do not end it.
+  EXPECT_FALSE(step(5'000'000'000));
+  EXPECT_FALSE(step(5'000'000'000));
+  EXPECT_FALSE(idle.ended());
+  EXPECT_FALSE(step(0));              // 5 packets
+  EXPECT_FALSE(step(1'000'000'000));  // 1.0 s quiet
+  EXPECT_FALSE(step(400'000'000));    // 2 odometry samples after 1.4 s: activity again
+  EXPECT_FALSE(step(1'000'000'000));  // 1.0 s after the poses
+  EXPECT_EQ(idle.lidar().link_state(), hal::LinkState::kUp);
+  EXPECT_FALSE(idle.ended());
+  EXPECT_TRUE(step(600'000'000));  // 1.6 s after the poses
+  EXPECT_TRUE(idle.ended());
+  EXPECT_EQ(idle.lidar().link_state(), hal::LinkState::kEnded);
+  // Ended: the wrapped sources are no longer read.
+  const std::size_t lidar_calls = lidar.calls;
+  auto after = idle.lidar().receive(slots, 0);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(*after, 0u);
+  EXPECT_EQ(lidar.calls, lidar_calls);
+
+  ScriptedLidar lidar2;
+  ScriptedPoses poses2;
+  lidar2.script = {3};
+  live::IdleEnd never(lidar2, poses2, clock, 0.0);
+  for (int i = 0; i < 5; ++i) {
+    clock.advance_ns(100'000'000'000);
+    auto l = never.lidar().receive(slots, 0);
+    ASSERT_TRUE(l);
+    auto p = never.poses().receive(odometry, graph, 0);
+    ASSERT_TRUE(p);
+    EXPECT_FALSE(p->ended);
+  }
+  EXPECT_FALSE(never.ended());
+}
+
 }  // namespace
 }  // namespace sylva::pose
