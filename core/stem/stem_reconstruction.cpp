@@ -233,8 +233,10 @@ StemReconstructor::SliceFit StemReconstructor::trimmed_bullock(const Circle& ini
   // a partial arc (one side of a stem, or two payloads' walls a few centimetres apart) lets the
   // trimmed fit walk away along the arc's normal, shrinking or growing the circle as it goes.
   const double drift_m = std::hypot(circle.cx_m - initial.cx_m, circle.cy_m - initial.cy_m);
-  if (drift_m > std::max(config_.refine_max_drift_m, config_.refine_max_drift_fraction * initial.r_m) ||
-      std::abs(circle.r_m - initial.r_m) > config_.refine_max_drift_fraction * initial.r_m + kMinBand_m) {
+  if (drift_m >
+          std::max(config_.refine_max_drift_m, config_.refine_max_drift_fraction * initial.r_m) ||
+      std::abs(circle.r_m - initial.r_m) >
+          config_.refine_max_drift_fraction * initial.r_m + kMinBand_m) {
     circle = initial;
     ++refinements_rejected_;
   }

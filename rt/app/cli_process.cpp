@@ -162,7 +162,7 @@ int run_process(const ProcessArgs& args) {
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (auto s = mission.write_outputs(args.out); !s) {
+  if (auto s = mission.write_timings(args.out); !s) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
     return kExitFailure;
   }

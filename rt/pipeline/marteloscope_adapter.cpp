@@ -129,11 +129,7 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
     if (!t.alive) continue;
     const TreeResult* r = t.id < state.results->size() ? &(*state.results)[t.id] : nullptr;
     const bool ok = r != nullptr && r->reconstructed;
-    // The tree list's caliper limit, as Mission::listed(): the larger of the reconstructed DBH
-    // and twice the mean segmentation radius must reach reconstruction.min_listed_dbh_m.
-    double dbh_estimate_m = 2.0 * t.mean_radius_m;
-    if (ok && r->traits.has_dbh) dbh_estimate_m = std::max(dbh_estimate_m, r->traits.dbh_m);
-    if (dbh_estimate_m < config.method.reconstruction.min_listed_dbh_m) continue;
+    if (!listed_in_tree_list(t, r, config.method.reconstruction)) continue;
     exports::ExportTree e;
     e.id = t.id;
     e.reconstructed = ok;

@@ -138,6 +138,8 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   counters_ = {};
   graph_version_ = 0;
   poses_ = PoseGraphView{};
+  resume_after_ns_ = std::numeric_limits<StampNs>::min();
+  correction_pending_ = false;
   return {};
 }
 
@@ -171,6 +173,15 @@ void Mission::add_odometry(const StampedPose& pose) {
   if (!odometry_.empty() && pose.stamp_ns - odometry_.back().stamp_ns < 50'000'000) return;
   if (!odometry_.empty() && pose.stamp_ns <= odometry_.back().stamp_ns) return;
   odometry_.push_back(pose);
+  if (correction_pending_) {
+    // A resumed mission: odometry before the restored poses' end is kept for the tie only; once
+    // it reaches their end, the frames are tied.
+    if (pose.stamp_ns < keyframes_.back().stamp_ns) return;
+    correction_pending_ = false;
+    rebuild_pose_view();
+    if (!held_.empty()) retry_held_payloads(false);
+    return;
+  }
   // After the last keyframe the view is odometry corrected by that keyframe's correction: append
   // the new sample instead of rebuilding the whole view (which would be quadratic in the mission).
   poses_.append(
@@ -196,6 +207,10 @@ void Mission::add_pose_graph(std::uint64_t version, std::span<const StampedPose>
 
 void Mission::add_scan(const ScanHeader& header, std::span<const LidarPoint> points) {
   ++counters_.scans;
+  if (header.stamp_ns <= resume_after_ns_) {
+    ++counters_.scans_skipped_resumed;
+    return;
+  }
   accumulator_.add_scan(header, points, *voxel_sink_);
   if (accumulator_.payload_complete()) complete_payload();
 }
@@ -210,6 +225,7 @@ void Mission::complete_payload() {
   held.odom_pose = payload->odom_pose;
   held.points.assign(payload->points.begin(), payload->points.end());
   held.path.assign(payload->path.begin(), payload->path.end());
+  held.last_scan_ns = payload->last_stamp_ns;
   held_.push_back(std::move(held));
   retry_held_payloads(false);
 }
@@ -223,7 +239,7 @@ void Mission::retry_held_payloads(bool final_attempt) {
     if (pose) {
       HeldPayload payload = std::move(h);
       held_.erase(held_.begin());
-      process_payload(payload.stamp_ns, *pose, payload.points, payload.path);
+      process_payload(payload.stamp_ns, *pose, payload.points, payload.path, payload.last_scan_ns);
       continue;
     }
     if (final_attempt || newest - h.stamp_ns > hold_ns) {
@@ -243,11 +259,12 @@ void Mission::add_registered_payload(StampNs stamp_ns, const Pose& map_from_sens
   if (poses_.pose_at(stamp_ns) == std::nullopt) {
     poses_.append({stamp_ns, map_from_sensor});
   }
-  process_payload(stamp_ns, map_from_sensor, points, path);
+  process_payload(stamp_ns, map_from_sensor, points, path, stamp_ns);
 }
 
 void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
-                              std::span<const Point3f> points, std::span<const Point3f> path) {
+                              std::span<const Point3f> points, std::span<const Point3f> path,
+                              StampNs last_scan_ns) {
   ++counters_.payloads;
   PayloadTiming timing;
   timing.stamp_ns = stamp_ns;
@@ -292,7 +309,7 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
   timing.terrain_ms = elapsed_ms(t0);
   if (payload_observer_) {
     payload_observer_({stamp_ns, map_from_sensor, path, segmenter_.clusters(), cluster_points,
-                       &segmenter_.local_terrain()});
+                       &segmenter_.local_terrain(), last_scan_ns});
   }
   t0 = std::chrono::steady_clock::now();
   if (!degradation_.defer_reconstructions) timing.reconstructions = reconstruct_ready(false);
@@ -364,60 +381,96 @@ void Mission::finish() {
   reconstruct_ready(options_.reconstruct_all_at_end);
 }
 
-bool Mission::listed(const TreeRecord& tree) const {
-  double estimate_m = 2.0 * tree.mean_radius_m;
-  if (tree.id < results_.size() && results_[tree.id].reconstructed &&
-      results_[tree.id].traits.has_dbh) {
-    estimate_m = std::max(estimate_m, results_[tree.id].traits.dbh_m);
+Status Mission::resume(const store::StoreContents& contents, StampNs resume_after_ns) {
+  if (counters_.scans != 0 || counters_.payloads != 0 || counters_.odometry != 0 ||
+      counters_.payloads_restored != 0) {
+    return fail(ErrorCode::kInvalidArgument,
+                "resume: the mission has already started; resume a freshly configured one");
   }
-  return estimate_m >= config_.method.reconstruction.min_listed_dbh_m;
+  // The clusters, posed as the mission posed them when it processed each payload.
+  PoseGraphView as_processed;
+  StampNs newest_payload = std::numeric_limits<StampNs>::min();
+  for (const store::PayloadRecord& p : contents.payloads) {
+    if (auto s = tree_manager_.add_payload(p.stamp_ns, p.path_sensor); !s) {
+      return fail(s.error().code,
+                  "resume: payload " + std::to_string(p.stamp_ns) + ": " + s.error().describe());
+    }
+    if (as_processed.empty() || p.stamp_ns > as_processed.last_stamp_ns()) {
+      as_processed.append({p.stamp_ns, p.map_from_sensor});
+    }
+    for (const store::ClusterRecord& c : p.clusters) {
+      ClusterInput input;
+      input.payload_stamp_ns = p.stamp_ns;
+      input.points_sensor = c.points_sensor;
+      input.axis_point_sensor = c.axis_point_sensor;
+      input.radius_m = c.radius_m;
+      input.fitness = c.fitness;
+      if (tree_manager_.add_cluster(input, as_processed)) {
+        ++counters_.clusters;
+      } else {
+        ++counters_.clusters_rejected;
+      }
+    }
+    newest_payload = std::max(newest_payload, p.stamp_ns);
+    ++counters_.payloads_restored;
+  }
+  // The poses: the stored graph, then the stored payload poses after its last keyframe (they are
+  // the map-frame poses the mission used). Newer graph versions replace them as usual.
+  keyframes_.clear();
+  if (contents.pose_graph && options_.use_pose_graph) {
+    keyframes_ = contents.pose_graph->keyframes;
+    graph_version_ = contents.pose_graph->version;
+  }
+  std::sort(keyframes_.begin(), keyframes_.end(),
+            [](const StampedPose& a, const StampedPose& b) { return a.stamp_ns < b.stamp_ns; });
+  const StampNs last_keyframe =
+      keyframes_.empty() ? std::numeric_limits<StampNs>::min() : keyframes_.back().stamp_ns;
+  for (const store::PayloadRecord& p : contents.payloads) {
+    if (p.stamp_ns > last_keyframe) keyframes_.push_back({p.stamp_ns, p.map_from_sensor});
+  }
+  std::sort(keyframes_.begin(), keyframes_.end(),
+            [](const StampedPose& a, const StampedPose& b) { return a.stamp_ns < b.stamp_ns; });
+  rebuild_pose_view();
+  correction_pending_ = !keyframes_.empty();
+  tree_manager_.realign(poses_);
+  for (const store::PayloadRecord& p : contents.payloads) {
+    if (p.terrain.nx == 0 || p.terrain.ny == 0) continue;
+    TerrainGrid local;
+    local.origin_x_m = p.terrain.origin_x_m;
+    local.origin_y_m = p.terrain.origin_y_m;
+    local.resolution_m = p.terrain.resolution_m;
+    local.nx = p.terrain.nx;
+    local.ny = p.terrain.ny;
+    local.height_m = p.terrain.height_m;
+    if (auto s = terrain_.add_local(p.stamp_ns, std::move(local), poses_); !s) {
+      warn("resume: payload " + std::to_string(p.stamp_ns) +
+           ": global terrain: " + s.error().describe());
+    }
+  }
+  resume_after_ns_ = std::max(resume_after_ns, newest_payload);
+  (void)reconstruct_ready(false);
+  return {};
 }
 
-Status Mission::write_outputs(const std::string& directory) const {
+bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
+                         const ReconstructionConfig& config) {
+  double estimate_m = 2.0 * tree.mean_radius_m;
+  if (result != nullptr && result->reconstructed && result->traits.has_dbh) {
+    estimate_m = std::max(estimate_m, result->traits.dbh_m);
+  }
+  return estimate_m >= config.min_listed_dbh_m;
+}
+
+bool Mission::listed(const TreeRecord& tree) const {
+  const TreeResult* result = tree.id < results_.size() ? &results_[tree.id] : nullptr;
+  return listed_in_tree_list(tree, result, config_.method.reconstruction);
+}
+
+Status Mission::write_timings(const std::string& directory) const {
   std::error_code ec;
   std::filesystem::create_directories(directory, ec);
   if (ec)
     return fail(ErrorCode::kIo, directory + ": cannot create the output folder: " + ec.message());
-  std::ostringstream trees;
-  trees << "tree_id,x_m,y_m,z_m,dbh_m,height_m,stem_height_m,lean_deg,stem_volume_m3,crown_area_m2,"
-           "crown_volume_m3,coverage_deg,n_clusters,reconstructed,quality\n";
-  std::ostringstream curve;
-  curve << "tree_id,h_m,x_m,y_m,diameter_m\n";
-  for (const TreeRecord& t : tree_manager_.trees()) {
-    if (!t.alive || !listed(t)) continue;
-    const TreeResult* r = t.id < results_.size() ? &results_[t.id] : nullptr;
-    const bool ok = r != nullptr && r->reconstructed;
-    const TreeTraits& tr = ok ? r->traits : TreeTraits{};
-    const Point3d& o = output_offset_m_;
-    trees << t.id << ',' << fmt((ok ? tr.x_m : t.position_map.x_m) + o.x_m) << ','
-          << fmt((ok ? tr.y_m : t.position_map.y_m) + o.y_m) << ','
-          << (ok ? fmt(tr.terrain_z_m + o.z_m) : "") << ','
-          << (ok && tr.has_dbh ? fmt(tr.dbh_m) : "") << ',' << (ok ? fmt(tr.tree_height_m, 2) : "")
-          << ',' << (ok ? fmt(tr.stem_height_m, 2) : "") << ',' << (ok ? fmt(tr.lean_deg, 2) : "")
-          << ',' << (ok ? fmt(tr.stem_volume_m3) : "") << ','
-          << (ok ? fmt(tr.canopy.projected_area_m2, 2) : "") << ','
-          << (ok ? fmt(tr.canopy.hull_volume_m3, 2) : "") << ','
-          << fmt(r ? r->coverage_deg : 0.0, 1) << ',' << t.cluster_count << ',' << (ok ? 1 : 0)
-          << ',' << (ok ? fmt(tr.fitted_fraction, 3) : "") << '\n';
-    if (ok) {
-      for (const StemCurveRow& row : r->curve) {
-        curve << t.id << ',' << fmt(row.h_m, 3) << ',' << fmt(row.x_m + o.x_m) << ','
-              << fmt(row.y_m + o.y_m) << ',' << fmt(row.diameter_m) << '\n';
-      }
-    }
-  }
-  std::ostringstream terrain;
-  terrain << "x_m,y_m,z_m\n";
-  const TerrainGrid& g = terrain_.grid();
-  for (std::uint32_t iy = 0; iy < g.ny; ++iy) {
-    for (std::uint32_t ix = 0; ix < g.nx; ++ix) {
-      const float h = g.node(ix, iy);
-      if (!std::isfinite(h)) continue;
-      terrain << fmt(g.origin_x_m + ix * g.resolution_m + output_offset_m_.x_m, 3) << ','
-              << fmt(g.origin_y_m + iy * g.resolution_m + output_offset_m_.y_m, 3) << ','
-              << fmt(h + output_offset_m_.z_m, 3) << '\n';
-    }
-  }
   std::ostringstream timings;
   timings << "{\n  \"payloads\": [\n";
   for (std::size_t i = 0; i < timings_.size(); ++i) {
@@ -441,13 +494,10 @@ Status Mission::write_outputs(const std::string& directory) const {
           << ", \"clusters_rejected\": " << c.clusters_rejected
           << ", \"reconstructions\": " << c.reconstructions
           << ", \"reconstruction_failures\": " << c.reconstruction_failures
-          << ", \"voxel_dropped\": " << c.voxel_dropped << "}\n}\n";
-  for (const auto& [name, text] :
-       {std::pair{"trees.csv", trees.str()}, std::pair{"stem_curve.csv", curve.str()},
-        std::pair{"terrain.csv", terrain.str()}, std::pair{"timings.json", timings.str()}}) {
-    if (auto s = write_atomically(directory + "/" + name, text); !s) return s;
-  }
-  return {};
+          << ", \"voxel_dropped\": " << c.voxel_dropped
+          << ", \"payloads_restored\": " << c.payloads_restored
+          << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed << "}\n}\n";
+  return write_atomically(directory + "/timings.json", timings.str());
 }
 
 }  // namespace sylva

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -22,6 +23,7 @@
 #include "core/segmentation/payload_segmenter.hpp"
 #include "core/stem/stem_reconstruction.hpp"
 #include "core/tree/tree_manager.hpp"
+#include "drivers/store/tree_store.hpp"
 #include "rt/pipeline/config_loader.hpp"
 #include "rt/pipeline/global_terrain.hpp"
 
@@ -34,6 +36,13 @@ struct TreeResult {
   std::vector<StemCurveRow> curve;
   double coverage_deg = 0.0;
 };
+
+/// The tree list's caliper limit: whether a tree is listed. Its DBH estimate (the larger of the
+/// reconstructed DBH, when `result` has one, and twice its mean segmentation radius) must reach
+/// reconstruction.min_listed_dbh_m. The one place of the rule (the mission, the exports and
+/// `sylva process`'s summary all ask it).
+[[nodiscard]] bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
+                                       const ReconstructionConfig& config);
 
 /// Wall time of one payload's stages, milliseconds.
 struct PayloadTiming {
@@ -60,6 +69,8 @@ struct MissionCounters {
   std::uint64_t reconstructions = 0;
   std::uint64_t reconstruction_failures = 0;
   std::uint64_t voxel_dropped = 0;
+  std::uint64_t payloads_restored = 0;      ///< taken from a tree store by resume()
+  std::uint64_t scans_skipped_resumed = 0;  ///< scans a resumed mission had already processed
 };
 
 struct MissionOptions {
@@ -89,6 +100,7 @@ struct PayloadObservation {
   std::span<const SegmentedCluster> clusters;
   std::span<const Point3f> cluster_points;  ///< of every cluster, concatenated (SegmentedCluster)
   const TerrainGrid* local_terrain = nullptr;
+  StampNs last_scan_ns = 0;  ///< the newest scan in the payload (a resumed mission skips up to it)
 };
 using PayloadObserver = std::function<void(const PayloadObservation&)>;
 
@@ -112,6 +124,15 @@ class Mission {
   /// Mission end: the last partial payload, held payloads, final reconstructions.
   void finish();
 
+  /// Continues the mission a tree store holds (a daemon restarted after a crash), before any
+  /// input: every stored payload's clusters and local terrain go back into the Tree Manager and
+  /// the global terrain as they were processed, the poses become the stored pose graph extended by
+  /// the stored payload poses, and the trees that meet the coverage criteria are reconstructed.
+  /// Scans up to `resume_after_ns` (the newest scan of a stored payload) are then skipped, so a
+  /// replay fed again from its start, or a live stream, goes on where the store ends. Odometry
+  /// before the stored poses' end is only used to tie the odometry frame to them.
+  Status resume(const store::StoreContents& contents, StampNs resume_after_ns);
+
   [[nodiscard]] const TreeManager& trees() const { return tree_manager_; }
   [[nodiscard]] const std::vector<TreeResult>& results() const { return results_; }
   [[nodiscard]] const GlobalTerrain& terrain() const { return terrain_; }
@@ -134,11 +155,9 @@ class Mission {
   /// Called after each payload's clusters and local terrain are in, before reconstruction.
   void set_payload_observer(PayloadObserver observer) { payload_observer_ = std::move(observer); }
 
-  /// Coordinates in the outputs are map frame + this offset (a cloud's large UTM origin).
-  void set_output_offset(const Point3d& offset_m) { output_offset_m_ = offset_m; }
-
-  /// Writes trees.csv, stem_curve.csv, terrain.csv and timings.json into `directory`.
-  Status write_outputs(const std::string& directory) const;
+  /// Writes timings.json (per-payload stage times and the counters) into `directory`; the tree
+  /// list and the other outputs are the marteloscope exports (rt/pipeline/marteloscope_adapter).
+  Status write_timings(const std::string& directory) const;
 
  private:
   class VoxelSink;
@@ -147,11 +166,13 @@ class Mission {
     Pose odom_pose{};
     std::vector<Point3f> points;
     std::vector<Point3f> path;
+    StampNs last_scan_ns = 0;
   };
   void rebuild_pose_view();
   void complete_payload();
   void process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
-                       std::span<const Point3f> points, std::span<const Point3f> path);
+                       std::span<const Point3f> points, std::span<const Point3f> path,
+                       StampNs last_scan_ns);
   void retry_held_payloads(bool final_attempt);
   std::uint32_t reconstruct_ready(bool all);
   bool reconstruct_tree(std::uint32_t tree_id);
@@ -176,12 +197,15 @@ class Mission {
   std::uint64_t graph_version_ = 0;
   Eigen::Isometry3d correction_ = Eigen::Isometry3d::Identity();  // map <- odometry, last keyframe
   PoseGraphView poses_;
+  // A resumed mission: scans up to this stamp are skipped; the odometry frame is tied to the
+  // restored poses once odometry reaches their end.
+  StampNs resume_after_ns_ = std::numeric_limits<StampNs>::min();
+  bool correction_pending_ = false;
   std::vector<HeldPayload> held_;
   std::vector<TreeResult> results_;
   std::vector<PayloadTiming> timings_;
   std::vector<std::string> warnings_;
   MissionCounters counters_{};
-  Point3d output_offset_m_{};
   PayloadObserver payload_observer_;
   // Reconstruction scratch, sized at configure().
   FixedVector<Point3d> cluster_scratch_;

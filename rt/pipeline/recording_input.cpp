@@ -136,7 +136,6 @@ Result<CloudReport> process_cloud(const std::string& cloud_path, const std::stri
   report.non_finite = cloud->non_finite_count;
   report.offset_m = cloud->offset_m;
   report.format = cloud->format;
-  mission.set_output_offset(cloud->offset_m);
   std::vector<Point3f> finite;
   finite.reserve(cloud->points.size());
   for (const Point3f& p : cloud->points) {
