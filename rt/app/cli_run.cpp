@@ -5,15 +5,22 @@
 // live mission ends on SIGTERM or after sources.live_idle_end_s without a packet or pose.
 //
 // Signals: the first SIGTERM or SIGINT stops ingest; what is queued is processed, Mission::finish()
-// runs and the outputs Mission::write_outputs writes are written, then exit 0. A second one exits
+// runs, timings.json and the marteloscope exports are written, then exit 0. A second one exits
 // at once (status 143). Under systemd (Type=notify) READY=1 follows start-up, WATCHDOG=1 is sent
 // only while both workers make progress, STOPPING=1 precedes the final flush.
+//
+// --store DIR: every payload is recorded durably in a tree store (StoreRecorder). A daemon that
+// starts on a store whose mission did not end (a crash, a power loss, SIGKILL) resumes it:
+// Mission::resume() restores the stored payloads and skips the scans they hold. A store whose
+// mission ended is moved aside (DIR.finished-<unix seconds>) and a new mission begins.
 #include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -25,7 +32,9 @@
 #include "drivers/live/live_sources.hpp"
 #include "drivers/replay/recording_replay.hpp"
 #include "rt/app/cli.hpp"
+#include "rt/pipeline/marteloscope_adapter.hpp"
 #include "rt/pipeline/runtime.hpp"
+#include "rt/pipeline/store_replay.hpp"
 #include "rt/process_stats.hpp"
 #include "rt/sd_notify.hpp"
 #include "rt/thread_setup.hpp"
@@ -53,6 +62,7 @@ struct RunArgs {
   std::string replay;
   double speed = -1.0;  // < 0: the configuration's sources.replay_speed
   std::string out;
+  std::string store;
   std::string bench_json;
   bool check = false;
   bool reconstruct_all = false;
@@ -65,7 +75,44 @@ struct RunOutcome {
   double recording_s = 0.0;
   rt::ProcessStats process{};
   std::string recording;
+  std::vector<std::string> written;
 };
+
+/// Opens the daemon's tree store and resumes the mission it holds (see the file comment).
+Result<std::unique_ptr<store::TreeStore>> open_store_and_resume(const char* who,
+                                                                const std::string& directory,
+                                                                Mission& mission) {
+  auto opened = store::TreeStore::open(directory);
+  if (!opened) return std::move(opened).error();
+  auto point = load_resume_point(**opened);
+  if (!point) return std::move(point).error();
+  if (point->finished) {
+    opened->reset();  // closed before it moves
+    // DIR.finished-<unix s>, with -2, -3, ... when missions end within one second.
+    const std::string stem =
+        directory + ".finished-" + std::to_string(static_cast<long long>(std::time(nullptr)));
+    std::string aside = stem;
+    for (int n = 2; std::filesystem::exists(aside); ++n) aside = stem + "-" + std::to_string(n);
+    std::error_code error;
+    std::filesystem::rename(directory, aside, error);
+    if (error) {
+      return fail(ErrorCode::kIo, directory + ": the store's mission has ended; moving it to " +
+                                      aside + " for a new one failed: " + error.message());
+    }
+    std::fprintf(stderr, "%s: the mission in %s had ended: moved to %s; a new mission begins\n",
+                 who, directory.c_str(), aside.c_str());
+    return store::TreeStore::open(directory);
+  }
+  if (!point->contents.payloads.empty()) {
+    if (auto s = mission.resume(point->contents, point->last_scan_ns); !s) {
+      return std::move(s).error();
+    }
+    std::fprintf(stderr, "%s: resumed the mission in %s: %zu payloads, scans after %.3f s\n", who,
+                 directory.c_str(), point->contents.payloads.size(),
+                 to_seconds(point->last_scan_ns));
+  }
+  return std::move(*opened);
+}
 
 /// The back-ends the daemon reads: a recording replay, or the live sockets (with the idle end).
 struct Sources {
@@ -160,6 +207,18 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
     outcome.exit_status = s.error().code == ErrorCode::kCapacity ? kExitUsage : kExitFailure;
     return outcome;
   }
+  std::unique_ptr<store::TreeStore> tree_store;
+  std::unique_ptr<StoreRecorder> recorder;
+  if (!args.store.empty()) {
+    auto opened = open_store_and_resume(who, args.store, runtime.mission());
+    if (!opened) {
+      std::cerr << who << ": --store " << args.store << ": " << opened.error().describe() << "\n";
+      outcome.exit_status = kExitFailure;
+      return outcome;
+    }
+    tree_store = std::move(*opened);
+    recorder = std::make_unique<StoreRecorder>(*tree_store, runtime.mission());
+  }
   if (config.runtime.memory.lock_memory) {
     if (auto s = rt::lock_process_memory(); !s) {
       std::cerr << who << ": warning: " << s.error().message << "\n";
@@ -227,9 +286,35 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
   if (!runtime.report().thread_warnings.empty()) {
     std::cerr << who << ": warning: " << runtime.report().thread_warnings << "\n";
   }
+  if (recorder) {
+    if (auto s = recorder->finish(Point3d{}, args.reconstruct_all); !s) {
+      std::cerr << who << ": tree store: " << s.error().describe() << "\n";
+      outcome.exit_status = kExitFailure;
+    }
+    if (recorder->failures() > 0) {
+      std::cerr << who << ": warning: tree store " << tree_store->path() << ": "
+                << recorder->failures() << " writes failed (last: " << recorder->last_error()
+                << ")\n";
+    }
+  }
   if (!args.out.empty()) {
-    if (auto s = runtime.mission().write_outputs(args.out); !s) {
+    if (auto s = runtime.mission().write_timings(args.out); !s) {
       std::cerr << who << ": " << s.error().describe() << "\n";
+      outcome.exit_status = kExitFailure;
+    }
+    ExportOptions export_options;
+    export_options.clouds = config.drivers.output.export_clouds;
+    const exports::Marteloscope model =
+        build_marteloscope(mission_state(runtime.mission(), Point3d{}), config, export_options);
+    if (auto s = write_exports(model, args.out, &outcome.written); !s) {
+      std::cerr << who << ": exports: " << s.error().describe() << "\n";
+      outcome.exit_status = kExitFailure;
+    }
+  }
+  // The mission ended (a kill before this line leaves it to be resumed).
+  if (recorder && joined && outcome.exit_status == kExitOk) {
+    if (auto s = recorder->mark_finished(); !s) {
+      std::cerr << who << ": tree store: " << s.error().describe() << "\n";
       outcome.exit_status = kExitFailure;
     }
   }
@@ -281,7 +366,9 @@ int run_run(const RunArgs& args) {
   const RunOutcome outcome = run_daemon("sylva run", a, runtime, *config);
   if (outcome.exit_status == kExitUsage) return outcome.exit_status;
   print_run_summary("sylva run", outcome, runtime);
-  std::printf("  wrote %s/{trees.csv, stem_curve.csv, terrain.csv, timings.json}\n", a.out.c_str());
+  std::string names = "timings.json";
+  for (const std::string& w : outcome.written) names += ", " + w;
+  std::printf("  wrote %s/{%s}\n", a.out.c_str(), names.c_str());
   return outcome.exit_status;
 }
 
@@ -497,6 +584,9 @@ void add_run_commands(CLI::App& app, CliState& state) {
   cmd->add_option("--speed", run.speed, "replay speed: 1 = real time, S = S x, 0 = lockstep")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--out", run.out, "output folder (default: output.state_directory)");
+  cmd->add_option("--store", run.store,
+                  "crash-safe tree store folder: every payload is recorded; a mission the store "
+                  "holds that did not end is resumed");
   cmd->add_flag("--reconstruct-all", run.reconstruct_all,
                 "at the end, reconstruct every tree even without the coverage criteria");
   cmd->callback([&state] { state.exit_status = run_run(run); });

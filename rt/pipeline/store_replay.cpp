@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <numbers>
 #include <sstream>
@@ -54,6 +55,37 @@ void StoreRecorder::on_payload(const PayloadObservation& o) {
     return;
   }
   ++appended_;
+  // After the payload's commit: a crash between the two leaves the previous bound, and a resumed
+  // mission re-accumulates at most the second half of this payload (docs/EXPORTS.md).
+  if (auto s = store_.set_meta("last_scan_ns", std::to_string(o.last_scan_ns)); !s) {
+    ++failures_;
+  }
+}
+
+Status StoreRecorder::mark_finished() { return store_.set_meta("finished", "1"); }
+
+Result<ResumePoint> load_resume_point(const store::TreeStore& store) {
+  ResumePoint point;
+  auto contents = store.load();
+  if (!contents) return std::move(contents).error();
+  point.contents = std::move(*contents);
+  auto last = store.meta("last_scan_ns");
+  if (!last) return std::move(last).error();
+  if (*last) {
+    char* end = nullptr;
+    const long long v = std::strtoll((*last)->c_str(), &end, 10);
+    if (end == (*last)->c_str() || *end != '\0') {
+      return fail(ErrorCode::kParse, store.path() +
+                                         ": meta 'last_scan_ns': expected an integer "
+                                         "stamp (ns), found \"" +
+                                         **last + "\"");
+    }
+    point.last_scan_ns = static_cast<StampNs>(v);
+  }
+  auto finished = store.meta("finished");
+  if (!finished) return std::move(finished).error();
+  point.finished = *finished && **finished == "1";
+  return point;
 }
 
 Status StoreRecorder::finish(const Point3d& output_offset_m, bool reconstruct_all) {

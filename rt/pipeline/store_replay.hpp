@@ -37,6 +37,8 @@ class StoreRecorder {
   StoreRecorder(store::TreeStore& store, Mission& mission);
   /// The final pose graph and the mission attributes (output offset, reconstruct-all).
   Status finish(const Point3d& output_offset_m, bool reconstruct_all);
+  /// Marks the mission as ended (a daemon that starts on this store begins a new one).
+  Status mark_finished();
   [[nodiscard]] std::uint64_t appended() const { return appended_; }
   [[nodiscard]] std::uint64_t failures() const { return failures_; }
   [[nodiscard]] const std::string& last_error() const { return last_error_; }
@@ -50,6 +52,16 @@ class StoreRecorder {
   std::uint64_t failures_ = 0;
   std::string last_error_;
 };
+
+/// Where a restarted daemon resumes: a store's contents, the newest scan its payloads hold
+/// (meta `last_scan_ns`, written after each payload), and whether the mission ended (meta
+/// `finished`).
+struct ResumePoint {
+  store::StoreContents contents;
+  StampNs last_scan_ns = 0;
+  bool finished = false;
+};
+Result<ResumePoint> load_resume_point(const store::TreeStore& store);
 
 /// A mission state rebuilt from a store.
 class ReplayedMission {

@@ -25,7 +25,7 @@ start_daemon() {
       printf '[lidar]\nbind_address = "127.0.0.1"\ndata_port = %s\n' "$port"
       printf '[poses]\nsocket_path = "%s/poses.sock"\nudp_port = 0\n' "$work"
     } >"$work/live.toml"
-    "$sylva" run --config "$work/live.toml" --out "$work/out" >"$work/daemon.log" 2>&1 &
+    "$sylva" run --config "$work/live.toml" --reconstruct-all --out "$work/out" >"$work/daemon.log" 2>&1 &
     pid=$!
     for _ in $(seq 1 1200); do  # up to 120 s (a Debug+ASan start-up is slow)
       grep -q "running:" "$work/daemon.log" && return 0
@@ -64,14 +64,27 @@ grep -q "nothing received for $idle_s s (sources.live_idle_end_s): mission ended
 # Every packet and pose datagram sent arrived, and nothing was lost or corrupt.
 sent_packets=$(sed -n 's/^  packets \([0-9]*\),.*/\1/p' "$work/sender.log")
 sent_poses=$(sed -n 's/.*(\([0-9]*\) pose datagrams).*/\1/p' "$work/sender.log")
+sent_graphs=$(sed -n 's/.*pose-graph updates \([0-9]*\) (.*/\1/p' "$work/sender.log")
 [ -n "$sent_packets" ] && [ "$sent_packets" -gt 0 ] || fail "the sender sent no packet"
 [ -n "$sent_poses" ] && [ "$sent_poses" -gt 0 ] || fail "the sender sent no pose datagram"
 grep -Eq "live lidar: $sent_packets datagrams: $sent_packets packets, 0 truncated, 0 oversized, 0 corrupt, 0 duplicates, 0 stale; 0 lost, 0 reordered, 0 kernel drops" \
   "$work/daemon.log" || fail "live lidar counters: expected all $sent_packets packets, none lost or corrupt"
-grep -Eq "live poses: $sent_poses datagrams: [0-9]+ odometry, [1-9][0-9]* graph updates, 0 bad, 0 unsupported, 0 truncated; 0 lost, 0 reordered, 0 duplicates" \
+grep -Eq "live poses: $sent_poses datagrams: [0-9]+ odometry, $sent_graphs graph updates, 0 bad, 0 unsupported, 0 truncated; 0 lost, 0 reordered, 0 duplicates" \
   "$work/daemon.log" || fail "live pose counters: expected all $sent_poses datagrams, none bad or lost"
 grep -q "$sent_packets packets (0 bad, 0 lost), [1-9][0-9]* scans (0 dropped)" "$work/daemon.log" ||
   fail "the daemon's summary: expected $sent_packets packets decoded and no scan dropped"
 rows=$(grep -c . "$work/out/trees.csv" 2>/dev/null || echo 0)
 [ "$rows" -ge 2 ] || fail "no tree in trees.csv"
+
+# The same recording processed offline (lockstep): the daemon's trees must match it. Identical
+# packets and poses make identical scans and payloads, so the tolerance is small: positions
+# within 1 cm, DBH within 2 mm, tree counts equal (docs/RUNTIME.md).
+"$sylva" process --recording "$recording" --config "$base" --reconstruct-all --out "$work/process" >"$work/process.log" 2>&1 ||
+  { cat "$work/process.log"; fail "sylva process failed"; }
+if cmp -s "$work/process/trees.csv" "$work/out/trees.csv"; then
+  echo "trees.csv identical to sylva process's"
+else
+  awk -F, -v pos=0.01 -v dbh=0.002 -v slack=0 -f "$(dirname "$0")/compare_trees.awk" \
+    "$work/process/trees.csv" "$work/out/trees.csv" || fail "the live trees differ from sylva process's"
+fi
 echo "ok: live back-end at ${speed}x: $sent_packets packets, $sent_poses pose datagrams, $((rows - 1)) trees"

@@ -27,7 +27,7 @@ if [ $status -ne 0 ]; then echo "FAIL: exit status $status after one SIGTERM, ex
 grep -q "stop requested" "$work/once.log" || { echo "FAIL: no 'stop requested' message"; exit 1; }
 grep -q "scans (0 dropped)" "$work/once.log" || { echo "FAIL: scans dropped before the stop"; exit 1; }
 grep -Eq "[1-9][0-9]* scans" "$work/once.log" || { echo "FAIL: no scan processed before the stop"; exit 1; }
-for f in trees.csv stem_curve.csv terrain.csv timings.json; do
+for f in trees.csv stem_curve.csv terrain.csv timings.json marteloscope.gpkg trees.las stems.ply terrain.ply dtm.tif; do
   [ -s "$work/once/$f" ] || { echo "FAIL: $f not written after SIGTERM"; exit 1; }
 done
 

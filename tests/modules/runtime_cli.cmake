@@ -13,6 +13,12 @@ add_test(NAME runtime.fixture_recording
          COMMAND $<TARGET_FILE:sylva> simulate --scenario small --duration-s 8 --threads 2
                  --out ${RT_WORK}/small)
 set_tests_properties(runtime.fixture_recording PROPERTIES FIXTURES_SETUP rt_recording LABELS "unit;cli")
+# 45 s of the same walk (3 payloads) for the kill-and-resume test, which needs payloads to lose.
+add_test(NAME runtime.fixture_recording_45s
+         COMMAND $<TARGET_FILE:sylva> simulate --scenario small --duration-s 45 --threads 2
+                 --out ${RT_WORK}/small45)
+set_tests_properties(runtime.fixture_recording_45s PROPERTIES FIXTURES_SETUP rt_recording_45s
+                     LABELS "unit;cli")
 
 add_test(NAME runtime.run_equals_process
          COMMAND ${CMAKE_COMMAND} -DSYLVA=$<TARGET_FILE:sylva> -DRECORDING=${RT_REC}
@@ -35,8 +41,20 @@ add_test(NAME runtime.bench_check_fails_on_a_broken_budget
 add_test(NAME runtime.live_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/live_e2e.sh $<TARGET_FILE:sylva> ${RT_REC}
                  ${RT_F}/test.toml ${RT_WORK}/live 1)
+add_test(NAME runtime.live_end_to_end_4x
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/live_e2e.sh $<TARGET_FILE:sylva> ${RT_REC}
+                 ${RT_F}/test.toml ${RT_WORK}/live4 4)
+# Kill and resume (issue 8): 20 SIGKILLs at random moments of a lockstep replay with --store, each
+# followed by a restart on the same store; nothing stored is lost and the final trees match an
+# uninterrupted run (tests/cli/kill_resume.sh, docs/RUNTIME.md).
+add_test(NAME runtime.kill_and_resume
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/kill_resume.sh $<TARGET_FILE:sylva>
+                 ${RT_WORK}/small45/recording.mcap ${RT_F}/test.toml ${RT_WORK}/kill_resume 0 20)
+set_tests_properties(runtime.kill_and_resume PROPERTIES FIXTURES_REQUIRED rt_recording_45s
+                     LABELS "unit;cli")
 set_tests_properties(runtime.run_equals_process runtime.sigterm runtime.budget_too_small
                      runtime.bench_check_fails_on_a_broken_budget runtime.live_end_to_end
+                     runtime.live_end_to_end_4x
                      PROPERTIES FIXTURES_REQUIRED rt_recording LABELS "unit;cli")
 add_test(NAME runtime.live_bind_error_names_the_keys
          COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;run;--config;${RT_F}/live.toml"
