@@ -13,6 +13,7 @@
 #include "drivers/store/tree_store.hpp"
 #include "rt/pipeline/config_loader.hpp"
 #include "rt/pipeline/marteloscope_adapter.hpp"
+#include "rt/pipeline/mission.hpp"
 #include "rt/pipeline/store_replay.hpp"
 #include "tests/export/export_fixture.hpp"
 
@@ -146,6 +147,71 @@ TEST(StoreReplay, RebuildFromStoreFolderReadsTheAttributes) {
   EXPECT_EQ(reconstructed, 3u);
   const Status missing = ReplayedMission().rebuild_from("/proc/no/such/store", SylvaConfig{});
   EXPECT_FALSE(missing);
+}
+
+// A daemon restarted on a store (sylva run --store): the Mission continues the stored mission.
+TEST(MissionResume, RestoresTheStoredTreesAndSkipsTheirScans) {
+  const std::string dir = exports::test::fresh_dir("resume");
+  const store::StoreContents contents = synthetic_store(dir + "/store");
+  SylvaConfig config;
+  MissionOptions options;
+  options.reconstruct_all_at_end = true;
+  Mission mission;
+  ASSERT_TRUE(mission.configure(config, options));
+  const StampNs bound = 35'000'000'000LL;  // the newest scan the stored payloads hold
+  ASSERT_TRUE(mission.resume(contents, bound));
+  EXPECT_EQ(mission.counters().payloads_restored, 3u);
+  EXPECT_EQ(mission.trees().alive_tree_count(), 4u);  // three trees and the sapling, each once
+  // Scans the store already holds are skipped; a later one goes into the accumulator.
+  const LidarPoint point{};
+  ScanHeader old_scan;
+  old_scan.stamp_ns = bound;
+  mission.add_scan(old_scan, std::span<const LidarPoint>(&point, 1));
+  EXPECT_EQ(mission.counters().scans_skipped_resumed, 1u);
+  ScanHeader new_scan;
+  new_scan.stamp_ns = bound + 100'000'000;
+  mission.add_scan(new_scan, std::span<const LidarPoint>(&point, 1));
+  EXPECT_EQ(mission.counters().scans_skipped_resumed, 1u);
+  EXPECT_EQ(mission.counters().scans, 2u);
+  mission.finish();
+  std::size_t with_dbh = 0;
+  for (const TreeRecord& t : mission.trees().trees()) {
+    if (!t.alive || t.id >= mission.results().size()) continue;
+    const TreeResult& r = mission.results()[t.id];
+    if (!r.reconstructed || !r.traits.has_dbh) continue;
+    for (const SyntheticTree& truth : kTrees) {
+      if (std::hypot(r.traits.x_m - truth.x_m, r.traits.y_m - truth.y_m) < 0.3) {
+        EXPECT_NEAR(r.traits.dbh_m, 2.0 * truth.radius_m, 0.02);
+        ++with_dbh;
+      }
+    }
+  }
+  EXPECT_EQ(with_dbh, 3u);
+  // A mission that has started cannot be resumed into.
+  const Status again = mission.resume(contents, bound);
+  EXPECT_FALSE(again);
+}
+
+TEST(MissionResume, ResumePointReadsTheMetaAndNamesABadValue) {
+  const std::string dir = exports::test::fresh_dir("resume_point");
+  synthetic_store(dir + "/store");
+  auto s = store::TreeStore::open(dir + "/store");
+  ASSERT_TRUE(s);
+  auto fresh = load_resume_point(**s);
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(fresh->contents.payloads.size(), 3u);
+  EXPECT_EQ(fresh->last_scan_ns, 0);
+  EXPECT_FALSE(fresh->finished);
+  ASSERT_TRUE((*s)->set_meta("last_scan_ns", "35000000000"));
+  ASSERT_TRUE((*s)->set_meta("finished", "1"));
+  auto point = load_resume_point(**s);
+  ASSERT_TRUE(point);
+  EXPECT_EQ(point->last_scan_ns, 35'000'000'000LL);
+  EXPECT_TRUE(point->finished);
+  ASSERT_TRUE((*s)->set_meta("last_scan_ns", "12x"));
+  auto bad = load_resume_point(**s);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("last_scan_ns"), std::string::npos) << bad.error().message;
 }
 
 }  // namespace
