@@ -33,9 +33,7 @@ struct PoseInputConfig {
 
 struct OutputConfig {
   std::string state_directory = "/var/lib/sylva";
-  std::string crs = "local";  ///< "local" or "EPSG:nnnn"
-  std::string live_view_address = "127.0.0.1";
-  std::int32_t live_view_port = 8080;
+  std::string crs = "local";   ///< "local" or "EPSG:nnnn"
   bool export_clouds = true;   ///< write trees.las (the segmented points) with the exports
   double plot_buffer_m = 5.0;  ///< the plot outline: hull of trajectory and trees grown by this
 };
@@ -65,12 +63,25 @@ struct GpioConfig {
   double button_debounce_s = 0.05;
 };
 
+/// The live view in the browser during the walk (drivers/http/live_server.hpp, docs/RUNTIME.md).
+struct LiveViewConfig {
+  bool enabled = false;
+  std::string bind_address = "127.0.0.1";  ///< loopback only unless asked otherwise
+  std::int32_t port = 8080;                ///< 0 = any free port (printed at start)
+  std::int32_t terrain_max_cells = 60;     ///< the coarse terrain grid: at most this many per side
+  double trajectory_spacing_m = 0.25;      ///< trajectory points closer than this are thinned
+  std::int32_t kept_versions = 64;         ///< snapshots kept for ?version= requests
+  double disk_warning_free_mb = 1000.0;    ///< warn when the output folder has less free space
+  double linger_s = 0.0;                   ///< keep serving this long after the mission ends
+};
+
 struct DriversConfig {
   LidarConfig lidar;
   PoseInputConfig poses;
   CanConfig can;
   GpioConfig gpio;
   OutputConfig output;
+  LiveViewConfig live_view;
 };
 
 }  // namespace sylva

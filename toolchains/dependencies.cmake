@@ -7,6 +7,7 @@
 #   libgpiod 1.6   -> drivers/gpio/gpiod_chip.cpp
 #   GDAL 3.6       -> drivers/export/gdal_export.cpp
 #   SQLite 3.40    -> drivers/store/tree_store.cpp
+#   cpp-httplib 0.11 -> drivers/http/live_server.cpp
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nanoflann REQUIRED)
@@ -21,6 +22,16 @@ if(NOT SYLVA_PORTABLE_ONLY)
   pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
   find_package(GDAL 3 REQUIRED)
   find_package(SQLite3 REQUIRED)
+  # cpp-httplib 0.11.4 (libcpp-httplib-dev): Debian ships httplib.h split into a header and a
+  # compiled libcpp-httplib.so built with CPPHTTPLIB_OPENSSL/ZLIB/BROTLI_SUPPORT. Those defines
+  # change the layout of httplib::Request, so the one file that includes the header must use the
+  # library's own flags (its pkg-config file) to match its ABI. sylva serves plain HTTP only: no
+  # TLS, no compression is ever configured.
+  find_path(HTTPLIB_INCLUDE_DIR httplib.h)
+  if(NOT HTTPLIB_INCLUDE_DIR)
+    message(FATAL_ERROR "httplib.h not found: run toolchains/install-deps-debian.sh (libcpp-httplib-dev)")
+  endif()
+  pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 endif()
 
 if(SYLVA_BUILD_TESTS)

@@ -21,6 +21,7 @@
 #include "drivers/hal/steady_clock.hpp"
 #include "drivers/replay/recording_replay.hpp"
 #include "rt/app/cli.hpp"
+#include "rt/pipeline/live_service.hpp"
 #include "rt/pipeline/runtime.hpp"
 #include "rt/process_stats.hpp"
 #include "rt/sd_notify.hpp"
@@ -105,6 +106,23 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
     outcome.exit_status = s.error().code == ErrorCode::kCapacity ? kExitUsage : kExitFailure;
     return outcome;
   }
+  // --- Live view (issue 8; docs/RUNTIME.md "Live view") ------------------------------------------
+  // Serves the mission's state over HTTP + server-sent events from here on: the Runtime's payload
+  // hook publishes after each payload; leaving run_daemon (after the outputs) lingers
+  // live_view.linger_s and stops the server.
+  std::optional<LiveViewService> live_view;
+  if (config.drivers.live_view.enabled) {
+    live_view.emplace();
+    const std::string& watched =
+        args.out.empty() ? config.drivers.output.state_directory : args.out;
+    if (auto s = live_view->start(config, runtime, watched); !s) {
+      std::cerr << who << ": " << s.error().describe() << "\n";
+      outcome.exit_status = kExitUsage;
+      return outcome;
+    }
+    std::fprintf(stderr, "%s: live view: %s\n", who, live_view->url().c_str());
+  }
+  // --- end of the live view ----------------------------------------------------------------------
   if (config.runtime.memory.lock_memory) {
     if (auto s = rt::lock_process_memory(); !s) {
       std::cerr << who << ": warning: " << s.error().message << "\n";

@@ -560,14 +560,30 @@ const std::vector<Field>& schema() {
                      "tree store and exports"));
     s.push_back(text("output", "crs", SYLVA_AT(drivers.output.crs),
                      "coordinate reference system of exports: \"local\" or \"EPSG:nnnn\""));
-    s.push_back(text("output", "live_view_address", SYLVA_AT(drivers.output.live_view_address),
-                     "address of the live view"));
-    s.push_back(integer("output", "live_view_port", SYLVA_AT(drivers.output.live_view_port), 0,
-                        65535, "port of the live view; 0 = off"));
     s.push_back(boolean("output", "export_clouds", SYLVA_AT(drivers.output.export_clouds),
                         "write trees.las (the segmented tree points) with the exports"));
     s.push_back(real("output", "plot_buffer_m", SYLVA_AT(drivers.output.plot_buffer_m), 0.0, 1000.0,
                      "plot outline: hull of the trajectory and trees grown by this"));
+    // [live_view]
+    s.push_back(boolean("live_view", "enabled", SYLVA_AT(drivers.live_view.enabled),
+                        "sylva run serves the live view (HTTP + server-sent events)"));
+    s.push_back(text("live_view", "bind_address", SYLVA_AT(drivers.live_view.bind_address),
+                     "address the live view listens on (127.0.0.1 = this machine only)"));
+    s.push_back(integer("live_view", "port", SYLVA_AT(drivers.live_view.port), 0, 65535,
+                        "TCP port of the live view; 0 = any free port (printed at start)"));
+    s.push_back(integer("live_view", "terrain_max_cells",
+                        SYLVA_AT(drivers.live_view.terrain_max_cells), 1, 1000,
+                        "the coarse terrain grid has at most this many cells per side"));
+    s.push_back(real("live_view", "trajectory_spacing_m",
+                     SYLVA_AT(drivers.live_view.trajectory_spacing_m), 0.0, 100.0,
+                     "trajectory points closer than this to the previous one are thinned out"));
+    s.push_back(integer("live_view", "kept_versions", SYLVA_AT(drivers.live_view.kept_versions), 1,
+                        4096, "snapshots kept for requests with ?version="));
+    s.push_back(real("live_view", "disk_warning_free_mb",
+                     SYLVA_AT(drivers.live_view.disk_warning_free_mb), 0.0, 1e9,
+                     "warn when the output folder has less free space than this"));
+    s.push_back(real("live_view", "linger_s", SYLVA_AT(drivers.live_view.linger_s), 0.0, 3600.0,
+                     "keep serving this long after the mission ends and the outputs are written"));
     // [can]
     s.push_back(text("can", "interface", SYLVA_AT(drivers.can.interface),
                      "SocketCAN interface of the robot base (e.g. \"can0\"); empty = no CAN"));

@@ -102,6 +102,53 @@ MissionState mission_state(Mission& mission, const Point3d& output_offset_m) {
   return s;
 }
 
+std::optional<exports::ExportTree> export_tree(const MissionState& state, const TreeRecord& t,
+                                               const SylvaConfig& config,
+                                               const Coverage* coverage) {
+  if (!t.alive) return std::nullopt;
+  const TerrainGrid& grid = *state.terrain;
+  const TreeResult* r = t.id < state.results->size() ? &(*state.results)[t.id] : nullptr;
+  const bool ok = r != nullptr && r->reconstructed;
+  // The tree list's caliper limit, as Mission::listed(): the larger of the reconstructed DBH
+  // and twice the mean segmentation radius must reach reconstruction.min_listed_dbh_m.
+  double dbh_estimate_m = 2.0 * t.mean_radius_m;
+  if (ok && r->traits.has_dbh) dbh_estimate_m = std::max(dbh_estimate_m, r->traits.dbh_m);
+  if (dbh_estimate_m < config.method.reconstruction.min_listed_dbh_m) return std::nullopt;
+  exports::ExportTree e;
+  e.id = t.id;
+  e.reconstructed = ok;
+  e.n_clusters = t.cluster_count;
+  if (ok) {
+    const TreeTraits& tr = r->traits;
+    e.x_m = tr.x_m;
+    e.y_m = tr.y_m;
+    e.z_m = tr.terrain_z_m;
+    e.dbh_m = tr.has_dbh ? tr.dbh_m : kNaN;
+    e.height_m = tr.tree_height_m;
+    e.stem_height_m = tr.stem_height_m;
+    e.lean_deg = tr.lean_deg;
+    e.stem_volume_m3 = tr.stem_volume_m3;
+    e.crown_area_m2 = tr.canopy.projected_area_m2;
+    e.crown_volume_m3 = tr.canopy.hull_volume_m3;
+    e.coverage_deg = r->coverage_deg;
+    e.quality = tr.fitted_fraction;
+    for (const StemCurveRow& row : r->curve) {
+      e.curve.push_back({row.h_m, row.x_m, row.y_m, tr.terrain_z_m + row.h_m, row.diameter_m});
+    }
+  } else {
+    e.x_m = t.position_map.x_m;
+    e.y_m = t.position_map.y_m;
+    e.z_m = grid.height_at(e.x_m, e.y_m).value_or(kNaN);
+    e.dbh_m = e.height_m = e.stem_height_m = e.lean_deg = kNaN;
+    e.stem_volume_m3 = e.crown_area_m2 = e.crown_volume_m3 = e.quality = kNaN;
+    const double angle_rad = coverage != nullptr
+                                 ? coverage->angle_rad
+                                 : state.trees->coverage(t.id, *state.poses).angle_rad;
+    e.coverage_deg = angle_rad * 180.0 / std::numbers::pi;
+  }
+  return e;
+}
+
 exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaConfig& config,
                                          const ExportOptions& options) {
   exports::Marteloscope m;
@@ -127,42 +174,10 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
 
   for (const TreeRecord& t : tm.trees()) {
     if (!t.alive) continue;
-    const TreeResult* r = t.id < state.results->size() ? &(*state.results)[t.id] : nullptr;
-    const bool ok = r != nullptr && r->reconstructed;
-    // The tree list's caliper limit, as Mission::listed(): the larger of the reconstructed DBH
-    // and twice the mean segmentation radius must reach reconstruction.min_listed_dbh_m.
-    double dbh_estimate_m = 2.0 * t.mean_radius_m;
-    if (ok && r->traits.has_dbh) dbh_estimate_m = std::max(dbh_estimate_m, r->traits.dbh_m);
-    if (dbh_estimate_m < config.method.reconstruction.min_listed_dbh_m) continue;
-    exports::ExportTree e;
-    e.id = t.id;
-    e.reconstructed = ok;
-    e.n_clusters = t.cluster_count;
-    if (ok) {
-      const TreeTraits& tr = r->traits;
-      e.x_m = tr.x_m;
-      e.y_m = tr.y_m;
-      e.z_m = tr.terrain_z_m;
-      e.dbh_m = tr.has_dbh ? tr.dbh_m : kNaN;
-      e.height_m = tr.tree_height_m;
-      e.stem_height_m = tr.stem_height_m;
-      e.lean_deg = tr.lean_deg;
-      e.stem_volume_m3 = tr.stem_volume_m3;
-      e.crown_area_m2 = tr.canopy.projected_area_m2;
-      e.crown_volume_m3 = tr.canopy.hull_volume_m3;
-      e.coverage_deg = r->coverage_deg;
-      e.quality = tr.fitted_fraction;
-      for (const StemCurveRow& row : r->curve) {
-        e.curve.push_back({row.h_m, row.x_m, row.y_m, tr.terrain_z_m + row.h_m, row.diameter_m});
-      }
-    } else {
-      e.x_m = t.position_map.x_m;
-      e.y_m = t.position_map.y_m;
-      e.z_m = grid.height_at(e.x_m, e.y_m).value_or(kNaN);
-      e.dbh_m = e.height_m = e.stem_height_m = e.lean_deg = kNaN;
-      e.stem_volume_m3 = e.crown_area_m2 = e.crown_volume_m3 = e.quality = kNaN;
-      e.coverage_deg = tm.coverage(t.id, *state.poses).angle_rad * 180.0 / std::numbers::pi;
-    }
+    std::optional<exports::ExportTree> listed = export_tree(state, t, config);
+    if (!listed) continue;
+    exports::ExportTree& e = *listed;
+    const bool ok = e.reconstructed;
     // The tree's points: the cloud, and its canopy for the crown geometry.
     std::vector<Point3d> canopy;
     tm.for_each_cluster(t.id, [&](std::uint32_t cluster, StampNs, std::uint32_t) {
@@ -206,7 +221,7 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
       }
     }
     if (ok && e.curve.size() >= 2) m.stem_meshes.push_back(stem_mesh(t.id, e.curve));
-    m.trees.push_back(std::move(e));
+    m.trees.push_back(std::move(*listed));
   }
   m.plot_outline = plot_outline(m, config.drivers.output.plot_buffer_m);
   return m;

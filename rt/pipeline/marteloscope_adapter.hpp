@@ -9,6 +9,7 @@
 // segmented tree points with their tree ids.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,15 @@ struct ExportOptions {
 /// The state as a Marteloscope (CRS and plot buffer from `config.drivers.output`).
 exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaConfig& config,
                                          const ExportOptions& options);
+
+/// One tree as the tree list has it (position, DBH and traits, stem curve, coverage), without its
+/// points and crown geometry: what build_marteloscope starts each tree from, and what the live view
+/// shows (rt/pipeline/live_view.hpp). nullopt for a dead tree or one below the caliper limit
+/// (reconstruction.min_listed_dbh_m). `coverage`, when given, is the tree's current coverage (not
+/// computed again).
+std::optional<exports::ExportTree> export_tree(const MissionState& state, const TreeRecord& tree,
+                                               const SylvaConfig& config,
+                                               const Coverage* coverage = nullptr);
 
 /// The state of a live Mission.
 MissionState mission_state(Mission& mission, const Point3d& output_offset_m);

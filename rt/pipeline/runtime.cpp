@@ -208,11 +208,11 @@ void Runtime::ingest_main() {
     std::uint32_t slot = 0;
     // Room for the scan event must exist before a slot is taken (one producer: size only falls).
     if (!options_.lockstep && rings.events.size_approx() >= kEventRingSlots) {
-      ++report_.scans_dropped_no_slot;
+      scans_dropped_ingest_.store(++report_.scans_dropped_no_slot, std::memory_order_relaxed);
       return;
     }
     if (!take_slot(slot)) {
-      ++report_.scans_dropped_no_slot;
+      scans_dropped_ingest_.store(++report_.scans_dropped_no_slot, std::memory_order_relaxed);
       return;
     }
     const std::size_t in_use = slots_in_use_.fetch_add(1, std::memory_order_relaxed) + 1;
@@ -232,7 +232,9 @@ void Runtime::ingest_main() {
     e.kind = Event::Kind::kScan;
     e.slot = slot;
     e.ingest_ns = clock_->now_ns();
-    if (!push(e)) ++report_.scans_dropped_no_slot;  // (cannot happen outside lockstep stop)
+    if (!push(e)) {  // (cannot happen outside lockstep stop)
+      scans_dropped_ingest_.store(++report_.scans_dropped_no_slot, std::memory_order_relaxed);
+    }
     if (ingest_fault) {
       clock_->sleep_until_ns(clock_->now_ns() + from_seconds(scheduler.fault_delay_ms / 1e3));
     }
@@ -420,7 +422,25 @@ void Runtime::observe_payloads(StampNs origin_ns) {
                      static_cast<unsigned long long>(per_payload));
       }
     }
+    call_payload_hook(&t, latency_ms / 1e3);
   }
+}
+
+void Runtime::call_payload_hook(const PayloadTiming* timing, double latency_s) {
+  if (!payload_hook_) return;
+  PayloadReport r;
+  r.timing = timing;
+  r.finished = timing == nullptr;
+  r.payloads = report_.payloads;
+  r.latency_s = latency_s;
+  r.deadline_s = config_.runtime.scheduler.payload_deadline_s;
+  r.level = ladder_->level();
+  r.highest_level = ladder_->highest_level();
+  r.deadline_misses = ladder_->deadline_misses();
+  r.scans_dropped_ingest = scans_dropped_ingest_.load(std::memory_order_relaxed);
+  r.scans_dropped_by_ladder = report_.scans_dropped_by_ladder;
+  r.payloads_dropped = report_.payloads_dropped;
+  report_.hook_allocations += alloc_guard::count_allocations([&] { payload_hook_(mission_, r); });
 }
 
 void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
@@ -523,16 +543,19 @@ void Runtime::mission_main() {
     }
   }
   release_scans(true);
-  report_.pipeline_allocations = alloc_guard::this_thread_steady_state_allocations();
+  report_.pipeline_allocations =
+      alloc_guard::this_thread_steady_state_allocations() - report_.hook_allocations;
   alloc_guard::leave_steady_state();
   // Mission end: the last partial payload and the final reconstructions, with everything the
   // ladder deferred. Back to full quality for them.
   const StampNs end_ns = clock_->now_ns();
   mission_.set_degradation({});
+  const std::uint64_t hook_before_finish = report_.hook_allocations;
   report_.finish_allocations = alloc_guard::count_allocations([&] {
     mission_.finish();
     observe_payloads(end_ns);
   });
+  report_.finish_allocations -= report_.hook_allocations - hook_before_finish;
   report_.final_reconstruction_s = to_seconds(clock_->now_ns() - end_ns);
   report_.deadline_misses = ladder_->deadline_misses();
   report_.steps_up = ladder_->steps_up();
@@ -547,6 +570,7 @@ void Runtime::mission_main() {
   report_.terrain = terrain_ms_.summary();
   report_.reconstruction = reconstruction_ms_.summary();
   report_.payload_latency = payload_latency_ms_.summary();
+  call_payload_hook(nullptr, 0.0);  // the final state, with finish()'s reconstructions
   finished_.store(true, std::memory_order_release);
 }
 

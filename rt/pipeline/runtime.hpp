@@ -21,6 +21,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -54,6 +55,24 @@ struct LadderEvent {
   rt::DegradeLevel to = rt::DegradeLevel::kNormal;
   double latency_s = 0.0;
 };
+
+/// What the payload hook gets (Runtime::set_payload_hook), on the mission thread.
+struct PayloadReport {
+  const PayloadTiming* timing = nullptr;  ///< the payload; nullptr in the final call
+  bool finished = false;                  ///< the final call, after Mission::finish()
+  std::uint64_t payloads = 0;             ///< payloads observed so far
+  double latency_s = 0.0;                 ///< this payload's latency, as the scheduler saw it
+  double deadline_s = 0.0;                ///< scheduler.payload_deadline_s
+  rt::DegradeLevel level = rt::DegradeLevel::kNormal;
+  rt::DegradeLevel highest_level = rt::DegradeLevel::kNormal;
+  std::uint64_t deadline_misses = 0;
+  std::uint64_t scans_dropped_ingest = 0;  ///< so far (ingest's counter, read atomically)
+  std::uint64_t scans_dropped_by_ladder = 0;
+  std::uint64_t payloads_dropped = 0;
+};
+/// Called after each payload once the scheduler has seen its latency, and once more after
+/// Mission::finish(); on the mission thread, with the Mission quiescent (the live view).
+using PayloadHook = std::function<void(Mission&, const PayloadReport&)>;
 
 /// Everything `sylva bench deadline` reports.
 struct RunReport {
@@ -98,6 +117,7 @@ struct RunReport {
   std::uint64_t ingest_allocations = 0;
   std::uint64_t pipeline_allocations = 0;  ///< mission thread, before finish()
   std::uint64_t finish_allocations = 0;    ///< finish() (end of mission, not steady state)
+  std::uint64_t hook_allocations = 0;      ///< the payload hook's (live view), not counted above
   // Set-up.
   std::string thread_warnings;
   bool stopped_early = false;  ///< request_stop() before the source ended
@@ -119,6 +139,11 @@ class Runtime {
                    hal::LidarSource& lidar, hal::PoseSource& poses, hal::Clock& clock);
   /// The buffers configure() sized (also when it failed the budget check).
   [[nodiscard]] const rt::MemoryBudget& budget() const noexcept { return budget_; }
+
+  /// Set before start(): see PayloadHook. Its time counts in no payload's latency (it runs after
+  /// the scheduler's observation) and its allocations in hook_allocations, not
+  /// pipeline_allocations.
+  void set_payload_hook(PayloadHook hook) { payload_hook_ = std::move(hook); }
 
   /// Starts the ingest and mission threads.
   Status start();
@@ -156,6 +181,7 @@ class Runtime {
   void feed_scan(std::uint32_t slot, StampNs origin_ns);
   void observe_payloads(StampNs origin_ns);
   void apply_degradation();
+  void call_payload_hook(const PayloadTiming* timing, double latency_s);
   StampNs origin_of(const Event& event);
 
   SylvaConfig config_{};
@@ -190,6 +216,8 @@ class Runtime {
   std::atomic<std::uint64_t> ingest_heartbeat_{0};
   std::atomic<std::uint64_t> mission_heartbeat_{0};
   std::atomic<bool> finished_{false};
+  std::atomic<std::uint64_t> scans_dropped_ingest_{0};  // mirror of report_'s, for the hook
+  PayloadHook payload_hook_;
   std::optional<Error> ingest_error_;
   std::string ingest_warning_;   // written by the ingest thread only
   std::string mission_warning_;  // written by the mission thread only
