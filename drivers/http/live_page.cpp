@@ -190,8 +190,11 @@ function connect() {
   events.onopen = () => { const c = document.getElementById("conn"); c.textContent = "live"; c.className = "live"; };
   events.onerror = () => { const c = document.getElementById("conn"); c.textContent = "reconnecting"; c.className = "lost"; };
 }
+// `/?once`: draw the latest snapshot and do not subscribe (a headless browser with a virtual time
+// budget waits for open connections, so a still image of the walk needs a page without one).
+const once = new URLSearchParams(location.search).has("once");
 window.addEventListener("resize", () => refresh());
-refresh().then(connect);
+refresh().then(() => { if (once) text("conn", "snapshot only (?once)"); else connect(); });
 </script>
 </body>
 </html>

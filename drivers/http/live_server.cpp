@@ -20,7 +20,8 @@ constexpr std::size_t kWorkerThreads = 16;  // each open event stream holds one 
 
 std::string event_text(const LiveDocuments& d) {
   return "event: snapshot\nid: " + std::to_string(d.version) +
-         "\ndata: {\"version\": " + std::to_string(d.version) + "}\n\n";
+         "\ndata: {\"version\": " + std::to_string(d.version) +
+         ", \"published_unix_ms\": " + std::to_string(d.published_unix_ms) + "}\n\n";
 }
 
 }  // namespace

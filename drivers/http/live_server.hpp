@@ -9,7 +9,9 @@
 // can ask for exactly the version it was told about (`?version=N`).
 //
 // Routes: GET /                 the page (given at start, served as is)
-//         GET /events           text/event-stream: one `snapshot` event per published version
+//         GET /events           text/event-stream: a `snapshot` event (id = version, data =
+//                       {"version", "published_unix_ms"}) per published version; a slow
+//                       client gets the latest only; `retry: 1000` for reconnects
 //         GET /api/status|trees|trajectory|terrain[?version=N]  the JSON documents
 //             (latest, or version N while it is among the kept ones; 404 once it is not, 503
 //             before the first publish; header X-Sylva-Version names the version served)
@@ -26,6 +28,7 @@ namespace sylva::http {
 /// One snapshot's documents, immutable once published.
 struct LiveDocuments {
   std::uint64_t version = 0;
+  std::int64_t published_unix_ms = 0;  ///< when it was built (sent with its event)
   std::string status_json;
   std::string trees_json;
   std::string trajectory_json;

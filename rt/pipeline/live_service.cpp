@@ -93,6 +93,7 @@ void LiveViewService::publish(Mission& mission, const PayloadReport& report) {
   LiveViewDocumentsText text = build_live_view(mission_state(mission, {}), s, config_);
   auto documents = std::make_shared<http::LiveDocuments>();
   documents->version = s.version;
+  documents->published_unix_ms = s.published_unix_ms;
   documents->status_json = std::move(text.status_json);
   documents->trees_json = std::move(text.trees_json);
   documents->trajectory_json = std::move(text.trajectory_json);
