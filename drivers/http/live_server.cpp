@@ -136,6 +136,12 @@ Status LiveServer::start(const LiveServerOptions& options) {
   m.kept_versions = std::max<std::size_t>(options.kept_versions, 1);
   m.page_html = options.page_html;
   m.server.new_task_queue = [] { return new httplib::ThreadPool(kWorkerThreads); };
+  // httplib's default also sets SO_REUSEPORT, which lets a second daemon bind the same port and
+  // silently share its clients: only SO_REUSEADDR (a restart need not wait for TIME_WAIT).
+  m.server.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    (void)setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  });
   m.server.set_keep_alive_timeout(5);
   m.server.set_read_timeout(5);
   m.server.set_write_timeout(5);

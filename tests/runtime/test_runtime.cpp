@@ -264,6 +264,43 @@ TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   EXPECT_EQ(r.ingest_allocations, 0U);
 }
 
+TEST(Runtime, PayloadHookSeesEveryPayloadThenTheEnd) {
+  SylvaConfig config = synthetic_config();
+  test::SyntheticSource source(20);
+  hal::ManualClock clock;
+  Runtime runtime;
+  RuntimeOptions options;
+  options.lockstep = true;
+  ASSERT_TRUE(runtime.configure(config, options, source, source, clock));
+  std::vector<PayloadReport> seen;
+  std::vector<std::size_t> timings_at_call;
+  seen.reserve(1024);  // the hook's own allocations are not the pipeline's: count them apart
+  timings_at_call.reserve(1024);
+  runtime.set_payload_hook([&](Mission& mission, const PayloadReport& r) {
+    seen.push_back(r);
+    timings_at_call.push_back(mission.timings().size());
+    std::string allocates(1000, 'x');  // as the live view's documents do
+    (void)allocates;
+  });
+  ASSERT_TRUE(runtime.start());
+  ASSERT_TRUE(runtime.join());
+  const RunReport& r = runtime.report();
+  ASSERT_GE(r.payloads, 5U);
+  ASSERT_EQ(seen.size(), r.payloads + 1);  // one per payload, then the end
+  for (std::size_t i = 0; i + 1 < seen.size(); ++i) {
+    EXPECT_EQ(seen[i].payloads, i + 1);
+    EXPECT_FALSE(seen[i].finished);
+    EXPECT_NE(seen[i].timing, nullptr);
+    EXPECT_GE(timings_at_call[i], i + 1);
+    EXPECT_EQ(seen[i].deadline_s, config.runtime.scheduler.payload_deadline_s);
+  }
+  EXPECT_TRUE(seen.back().finished);
+  EXPECT_EQ(seen.back().timing, nullptr);
+  EXPECT_EQ(seen.back().payloads, r.payloads);
+  EXPECT_TRUE(r.allocation_hooks);
+  EXPECT_GE(r.hook_allocations, seen.size());  // at least the string of every call
+}
+
 TEST(Runtime, FaultInjectionDrivesTheLadderInOrderAndItRecovers) {
   SylvaConfig config = synthetic_config();
   // A ManualClock only moves by the injected delays, so each faulty payload takes exactly 1000 s
