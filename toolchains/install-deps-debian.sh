@@ -16,6 +16,9 @@ packages=(
   libtomlplusplus-dev libcli11-dev
   # exports (GeoPackage, GeoTIFF; ogrinfo/gdalinfo for the tests) and the crash-safe tree store
   libgdal-dev gdal-bin libsqlite3-dev
+  # the live view: HTTP + server-sent events (cpp-httplib 0.11); headless Chromium and Python 3
+  # for its end-to-end browser test (tests/cli/live_view.py)
+  libcpp-httplib-dev chromium python3
   # tests, benchmarks, formatting, sanitizer runtimes
   libgtest-dev libgmock-dev googletest libbenchmark-dev clang-format clang-14 libclang-rt-14-dev
 )
