@@ -19,3 +19,10 @@ add_test(NAME runtime.live_view_browser
 set_tests_properties(runtime.live_view_browser PROPERTIES
                      FIXTURES_REQUIRED rt_recording LABELS "unit;cli" SKIP_RETURN_CODE 77
                      TIMEOUT 600)
+add_test(NAME runtime.live_view_bind_failure
+         COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;run;--config;${CMAKE_CURRENT_SOURCE_DIR}/cli/fixtures/live_view/not_local.toml;--replay;${CMAKE_CURRENT_BINARY_DIR}/runtime_cli/small/recording.mcap;--out;${CMAKE_CURRENT_BINARY_DIR}/live_view_bind"
+                 -DEXPECT_STATUS=2
+                 "-DEXPECT_OUTPUT=live view: cannot listen on 192\\.0\\.2\\.1:8080 \\(live_view\\.bind_address = .192\\.0\\.2\\.1., live_view\\.port = 8080\\)"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+set_tests_properties(runtime.live_view_bind_failure PROPERTIES
+                     FIXTURES_REQUIRED rt_recording LABELS "unit;cli")
