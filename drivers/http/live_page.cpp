@@ -114,6 +114,12 @@ function draw(status, trees, trajectory, terrain) {
     el("circle", { cx: X(c[0]), cy: Y(c[1]), r: 6, fill: "#2468c8", stroke: "#fff",
                    "stroke-width": 2, id: "sensor" }, gPath);
   }
+  // A scale bar: the largest of 1, 2, 5, 10, 20, 50 m shorter than a fifth of the width.
+  let bar = 1;
+  for (const m of [2, 5, 10, 20, 50, 100]) if (m * s < W / 5) bar = m;
+  gPath.appendChild(el("line", { x1: 16, y1: H - 16, x2: 16 + bar * s, y2: H - 16, stroke: "#222",
+                                 "stroke-width": 3 }));
+  el("text", { x: 16, y: H - 22 }, gPath).textContent = bar + " m";
   const gTrees = document.getElementById("trees"), gLabels = document.getElementById("labels");
   gTrees.replaceChildren();
   gLabels.replaceChildren();

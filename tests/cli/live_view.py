@@ -4,10 +4,10 @@
     live_view.py --sylva SYLVA --recording REC.mcap --config CONFIG.toml --work DIR
                  [--screenshot FILE.png]
 
-A real-time replay (speed 0.5) with live_view.enabled, port 0 and linger_s. While it runs:
+A replay paced in real time (speed 0.25 by default) with live_view.enabled, port 0 and linger_s. While it runs:
   * every server-sent event arrives within a second of the snapshot's publication (the
     snapshot's published_unix_ms against the arrival time), and the versions increase;
-  * mid-replay (mission "running", at least two payloads in), Chromium draws /?once: the trees
+  * mid-replay (mission "running", at least three payloads in), Chromium draws /?once: the trees
     in the DOM (data-tree-id, data-state) equal /api/trees of the version the page says it drew
     (<body data-version>), and the per-state counts equal /api/status's; a screenshot is taken;
   * a second Chromium opened mid-replay on the live page (/, subscribed to /events) follows the
@@ -114,7 +114,9 @@ def main():
     ap.add_argument("--config", required=True)
     ap.add_argument("--work", required=True)
     ap.add_argument("--screenshot", help="also copy the mid-replay screenshot here")
-    ap.add_argument("--speed", default="0.5")
+    ap.add_argument("--speed", default="0.25", help="replay speed (0.25: 32 s for the 8 s walk)")
+    ap.add_argument("--min-payloads", type=int, default=3,
+                    help="payloads processed before the browser looks")
     a = ap.parse_args()
 
     browser = chromium_command()
@@ -150,14 +152,14 @@ def main():
     listener = EventListener(port)
     listener.start()
 
-    # Mid-replay: two payloads in, the mission still running.
+    # Mid-replay: --min-payloads in, the mission still running.
     status = None
     for _ in range(600):
         status = get(port, "/api/status")
-        if status["payloads"] >= 2 or status["mission"] != "running":
+        if status["payloads"] >= a.min_payloads or status["mission"] != "running":
             break
         time.sleep(0.1)
-    check(status["mission"] == "running" and status["payloads"] >= 2,
+    check(status["mission"] == "running" and status["payloads"] >= a.min_payloads,
           f"mid-replay snapshot: mission {status['mission']}, {status['payloads']} payloads")
 
     # The live page, subscribed: it runs until the server closes its stream at the end.
@@ -170,7 +172,14 @@ def main():
     follower_thread = threading.Thread(target=follow, daemon=True)
     follower_thread.start()
 
-    # A still image of the walk: the page without a subscription (?once).
+    # A still image of the walk (the page without a subscription, ?once), then its DOM.
+    shot = os.path.join(a.work, "live_view.png")
+    rc, _ = chromium(browser, f"http://127.0.0.1:{port}/?once", a.work,
+                     ["--virtual-time-budget=5000", "--window-size=1280,800",
+                      "--screenshot=" + shot])
+    png_ok = os.path.exists(shot) and open(shot, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+    check(rc == 0 and png_ok and os.path.getsize(shot) > 10000,
+          f"screenshot {shot} ({os.path.getsize(shot) if os.path.exists(shot) else 0} bytes)")
     rc, dom = chromium(browser, f"http://127.0.0.1:{port}/?once", a.work,
                        ["--virtual-time-budget=5000", "--dump-dom"])
     open(os.path.join(a.work, "mid_replay.html"), "w").write(dom)
@@ -194,16 +203,9 @@ def main():
         check(re.search(r'<polyline\b[^>]*id="path"', dom) is not None or
               get(port, f"/api/trajectory?version={version}")["points"] == [],
               "the trajectory is drawn")
-    shot = os.path.join(a.work, "live_view.png")
-    rc, _ = chromium(browser, f"http://127.0.0.1:{port}/?once", a.work,
-                     ["--virtual-time-budget=5000", "--window-size=1280,800",
-                      "--screenshot=" + shot])
-    png_ok = os.path.exists(shot) and open(shot, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
-    check(rc == 0 and png_ok and os.path.getsize(shot) > 10000,
-          f"screenshot {shot} ({os.path.getsize(shot) if os.path.exists(shot) else 0} bytes)")
     still_running = get(port, "/api/status")["mission"] == "running"
-    check(still_running, "the screenshot was taken before the mission ended")
-    if a.screenshot and png_ok:
+    check(still_running, "the screenshot and the DOM were taken before the mission ended")
+    if a.screenshot and png_ok and still_running:
         shutil.copyfile(shot, a.screenshot)
         print(f"wrote {a.screenshot}")
 
