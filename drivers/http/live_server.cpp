@@ -17,6 +17,7 @@ namespace {
 constexpr auto kEventKeepAlive = std::chrono::seconds(10);  // a comment line on a quiet stream
 constexpr int kReconnectMs = 1000;                          // the `retry:` the streams announce
 constexpr std::size_t kWorkerThreads = 16;  // each open event stream holds one worker
+constexpr int kMaxEventStreams = 12;        // the other workers stay free for the documents
 
 std::string event_text(const LiveDocuments& d) {
   return "event: snapshot\nid: " + std::to_string(d.version) +
@@ -40,6 +41,7 @@ struct LiveServer::Impl {
   bool stopping = false;
 
   std::atomic<std::uint64_t> requests{0}, not_found{0}, events_sent{0}, published{0};
+  std::atomic<int> open_streams{0};
 
   std::shared_ptr<const LiveDocuments> latest() const {
     std::lock_guard lock(mutex);
@@ -73,8 +75,9 @@ void LiveServer::Impl::serve_document(const httplib::Request& req, httplib::Resp
     if (d == nullptr) {
       ++not_found;
       res.status = ok ? 404 : 400;
-      res.set_content("{\"error\": \"version " + std::string(ok ? "" : "not a number: ") +
-                          (ok ? text + " is no longer kept" : "") + "\"}\n",
+      // (The text is echoed only when it is all digits: nothing to escape.)
+      res.set_content(ok ? "{\"error\": \"version " + text + " is not kept (any more, or yet)\"}\n"
+                         : std::string("{\"error\": \"?version= takes a number\"}\n"),
                       "application/json");
       return;
     }
@@ -93,12 +96,20 @@ void LiveServer::Impl::serve_document(const httplib::Request& req, httplib::Resp
 
 void LiveServer::Impl::serve_events(httplib::Response& res) {
   ++requests;
+  if (open_streams.fetch_add(1) >= kMaxEventStreams) {
+    --open_streams;
+    res.status = 503;
+    res.set_header("Retry-After", "5");
+    res.set_content("{\"error\": \"too many open event streams\"}\n", "application/json");
+    return;
+  }
   res.set_header("Cache-Control", "no-store");
   res.set_header("X-Accel-Buffering", "no");
   auto last_sent = std::make_shared<std::uint64_t>(0);
   auto first = std::make_shared<bool>(true);
   res.set_chunked_content_provider(
-      "text/event-stream", [this, last_sent, first](std::size_t, httplib::DataSink& sink) {
+      "text/event-stream",
+      [this, last_sent, first](std::size_t, httplib::DataSink& sink) {
         std::string text;
         if (*first) {
           *first = false;
@@ -123,7 +134,8 @@ void LiveServer::Impl::serve_events(httplib::Response& res) {
           text = ": keep-alive\n\n";
         }
         return sink.write(text.data(), text.size());
-      });
+      },
+      [this](bool) { --open_streams; });
 }
 
 LiveServer::LiveServer() : impl_(std::make_unique<Impl>()) {}
@@ -173,6 +185,10 @@ Status LiveServer::start(const LiveServerOptions& options) {
     }
   });
   const std::string where = options.bind_address + ":" + std::to_string(options.port);
+  if (options.bind_address.empty()) {
+    return fail(ErrorCode::kConfig,
+                "live_view.bind_address is empty: an IP address such as 127.0.0.1 or 0.0.0.0");
+  }
   if (options.port < 0 || options.port > 65535) {
     return fail(ErrorCode::kConfig,
                 "live_view.port = " + std::to_string(options.port) + ": not a TCP port (0..65535)");

@@ -11,7 +11,8 @@
 // Routes: GET /                 the page (given at start, served as is)
 //         GET /events           text/event-stream: a `snapshot` event (id = version, data =
 //                       {"version", "published_unix_ms"}) per published version; a slow
-//                       client gets the latest only; `retry: 1000` for reconnects
+//                       client gets the latest only; `retry: 1000` for reconnects; at most 12
+//                       streams at once (503 beyond), so the documents always have workers
 //         GET /api/status|trees|trajectory|terrain[?version=N]  the JSON documents
 //             (latest, or version N while it is among the kept ones; 404 once it is not, 503
 //             before the first publish; header X-Sylva-Version names the version served)

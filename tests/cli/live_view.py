@@ -17,6 +17,7 @@ exactly the trees of trees.csv, with the same reconstructed flags.
 Exit 77 (ctest SKIP_RETURN_CODE) when chromium is not installed.
 """
 import argparse
+import atexit
 import csv
 import http.client
 import json
@@ -133,6 +134,7 @@ def main():
     daemon = subprocess.Popen([a.sylva, "run", "--replay", a.recording, "--speed", a.speed,
                                "--config", a.config, "--out", out, "--reconstruct-all"],
                               stdout=log, stderr=subprocess.STDOUT)
+    atexit.register(lambda: daemon.poll() is None and daemon.kill())  # also when a check throws
     port = None
     for _ in range(600):
         text = open(log_path).read()

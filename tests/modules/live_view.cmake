@@ -10,8 +10,12 @@ sylva_test(test_live_server SOURCES pipeline/test_live_server.cpp
            LIBS sylva_http PkgConfig::CPPHTTPLIB Threads::Threads LABELS unit)
 
 find_program(SYLVA_PYTHON3 python3)
+set(live_view_python ${SYLVA_PYTHON3})
+if(NOT SYLVA_PYTHON3)  # skipped with a message, as without chromium
+  set(live_view_python sh -c "echo 'SKIP: python3 not found (toolchains/install-deps-debian.sh)'; exit 77" --)
+endif()
 add_test(NAME runtime.live_view_browser
-         COMMAND ${SYLVA_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli/live_view.py
+         COMMAND ${live_view_python} ${CMAKE_CURRENT_SOURCE_DIR}/cli/live_view.py
                  --sylva $<TARGET_FILE:sylva>
                  --recording ${CMAKE_CURRENT_BINARY_DIR}/runtime_cli/small/recording.mcap
                  --config ${CMAKE_CURRENT_SOURCE_DIR}/cli/fixtures/live_view/live.toml

@@ -1,13 +1,14 @@
 // The live view's HTTP server (drivers/http/live_server.hpp), over real sockets on 127.0.0.1:
 // the page, the documents of the latest or a kept version, 404/400/503, server-sent events for
-// each publish (within a second), a bind failure naming the configuration keys, and stop() with
-// a client still subscribed.
+// each publish (within a second), at most 12 event streams, a bind failure naming the
+// configuration keys, and stop() with a client still subscribed.
 #include <gtest/gtest.h>
 #include <httplib.h>
 
 #include <atomic>
 #include <chrono>
 #include <thread>
+#include <vector>
 
 #include "drivers/http/live_server.hpp"
 
@@ -141,6 +142,39 @@ TEST(LiveServer, StopEndsASubscribedStream) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
 }
 
+TEST(LiveServer, EventStreamsAreCappedSoTheDocumentsStayServed) {
+  LiveServer server;
+  ASSERT_TRUE(server.start(loopback()));
+  server.publish(documents(1));
+  std::atomic<int> subscribed{0};
+  std::vector<std::thread> readers;
+  for (int i = 0; i < 12; ++i) {
+    readers.emplace_back([&] {
+      httplib::Client client("127.0.0.1", server.port());
+      client.set_read_timeout(30, 0);
+      bool counted = false;
+      client.Get("/events", [&](const char*, std::size_t) {
+        if (!counted) ++subscribed;
+        counted = true;
+        return true;
+      });
+    });
+  }
+  for (int i = 0; i < 100 && subscribed < 12; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_EQ(subscribed, 12);
+  httplib::Client client("127.0.0.1", server.port());
+  auto r = client.Get("/events");  // the 13th: refused at once, not queued
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 503);
+  r = client.Get("/api/trees");  // the documents are still served
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  server.stop();
+  for (std::thread& t : readers) t.join();
+}
+
 TEST(LiveServer, ABindFailureNamesTheKeysAndTheAddress) {
   LiveServer first;
   ASSERT_TRUE(first.start(loopback()));
@@ -160,6 +194,11 @@ TEST(LiveServer, ABindFailureNamesTheKeysAndTheAddress) {
   const Status not_local = foreign.start(elsewhere);
   ASSERT_FALSE(not_local);
   EXPECT_NE(not_local.error().message.find("192.0.2.1"), std::string::npos);
+  LiveServerOptions empty = loopback();
+  empty.bind_address = "";
+  const Status no_address = LiveServer().start(empty);
+  ASSERT_FALSE(no_address);
+  EXPECT_NE(no_address.error().message.find("live_view.bind_address"), std::string::npos);
 }
 
 }  // namespace
