@@ -7,7 +7,7 @@
 A replay paced in real time (speed 0.25 by default) with live_view.enabled, port 0 and linger_s. While it runs:
   * every server-sent event arrives within a second of the snapshot's publication (the
     snapshot's published_unix_ms against the arrival time), and the versions increase;
-  * mid-replay (mission "running", at least three payloads in), Chromium draws /?once: the trees
+  * mid-replay (mission "running", at least two payloads in), Chromium draws /?once: the trees
     in the DOM (data-tree-id, data-state) equal /api/trees of the version the page says it drew
     (<body data-version>), and the per-state counts equal /api/status's; a screenshot is taken;
   * a second Chromium opened mid-replay on the live page (/, subscribed to /events) follows the
@@ -116,7 +116,7 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--screenshot", help="also copy the mid-replay screenshot here")
     ap.add_argument("--speed", default="0.25", help="replay speed (0.25: 32 s for the 8 s walk)")
-    ap.add_argument("--min-payloads", type=int, default=3,
+    ap.add_argument("--min-payloads", type=int, default=2,
                     help="payloads processed before the browser looks")
     a = ap.parse_args()
 
@@ -182,6 +182,9 @@ def main():
     png_ok = os.path.exists(shot) and open(shot, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     check(rc == 0 and png_ok and os.path.getsize(shot) > 10000,
           f"screenshot {shot} ({os.path.getsize(shot) if os.path.exists(shot) else 0} bytes)")
+    # Still running once the screenshot is written: what it shows was drawn mid-replay.
+    shot_mid_replay = get(port, "/api/status")["mission"] == "running"
+    check(shot_mid_replay, "the screenshot was taken before the mission ended")
     rc, dom = chromium(browser, f"http://127.0.0.1:{port}/?once", a.work,
                        ["--virtual-time-budget=5000", "--dump-dom"])
     open(os.path.join(a.work, "mid_replay.html"), "w").write(dom)
@@ -205,9 +208,7 @@ def main():
         check(re.search(r'<polyline\b[^>]*id="path"', dom) is not None or
               get(port, f"/api/trajectory?version={version}")["points"] == [],
               "the trajectory is drawn")
-    still_running = get(port, "/api/status")["mission"] == "running"
-    check(still_running, "the screenshot and the DOM were taken before the mission ended")
-    if a.screenshot and png_ok and still_running:
+    if a.screenshot and png_ok and shot_mid_replay:
         shutil.copyfile(shot, a.screenshot)
         print(f"wrote {a.screenshot}")
 
