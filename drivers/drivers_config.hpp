@@ -15,7 +15,7 @@ struct LidarConfig {
   std::string calibration_file;  ///< XT32 angle correction CSV; empty = built-in table
   std::string bind_address = "0.0.0.0";
   std::int32_t data_port = 2368;
-  std::int32_t position_port = 8308;  ///< VLP-16 position packets
+  std::int32_t position_port = 8308;  ///< VLP-16 position packets (vlp16 only); 0 = off
   std::int32_t receive_buffer_bytes = 8 * 1024 * 1024;
   double link_timeout_s = 1.0;
   std::int32_t receive_batch_datagrams = 64;  ///< datagrams per recvmmsg call

@@ -61,6 +61,7 @@ Result<std::size_t> UdpLidarSource::receive(std::span<hal::PacketSlot> out, Stam
     bytes_ += d.bytes.size();
   }
   handed_ += n;
+  if (position_) position_->poll();  // VLP-16 position packets: only what is queued, no wait
   checker_.mutable_counters().kernel_drops = receiver_.kernel_drops();
   update_link(n > 0);
   return n;

@@ -10,6 +10,7 @@
 #include "drivers/hal/clock.hpp"
 #include "drivers/hal/lidar_source.hpp"
 #include "drivers/lidar/lidar_udp.hpp"
+#include "drivers/lidar/vlp16_position_receiver.hpp"
 
 namespace sylva::lidar {
 
@@ -28,6 +29,14 @@ class UdpLidarSource final : public hal::LidarSource {
   [[nodiscard]] const LidarDriverCounters& driver_counters() const { return checker_.counters(); }
   [[nodiscard]] const std::string& last_drop_reason() const { return checker_.last_drop_reason(); }
   [[nodiscard]] std::uint16_t port() const { return receiver_.port(); }
+
+  // --- VLP-16 position packets (lidar.position_port) ---
+  /// Polled without waiting after each receive(), so the data path never blocks on it.
+  void attach_position_receiver(std::unique_ptr<Vlp16PositionReceiver> position) {
+    position_ = std::move(position);
+  }
+  /// Null when lidar.position_port is off (0) or the sensor is not a VLP-16.
+  [[nodiscard]] const Vlp16PositionReceiver* position_receiver() const { return position_.get(); }
 
  private:
   UdpLidarSource(net::UdpReceiver receiver, LidarPacketDecoder checker, const hal::Clock& clock,
@@ -49,6 +58,7 @@ class UdpLidarSource final : public hal::LidarSource {
   std::uint64_t receive_errors_ = 0;
   StampNs last_valid_ns_ = 0;
   hal::LinkState link_ = hal::LinkState::kUnknown;
+  std::unique_ptr<Vlp16PositionReceiver> position_;  ///< VLP-16 position port, or null
 };
 
 }  // namespace sylva::lidar

@@ -31,6 +31,21 @@ std::string quoted(std::string_view s) {
   return q;
 }
 
+/// Up to 18 fraction digits as a number below 1 (more digits are read but ignored).
+bool fraction(std::string_view s, double& value) {
+  std::uint64_t f = 0;
+  double scale = 1.0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (!is_digit(s[i])) return false;
+    if (i < 18) {
+      f = f * 10 + digit(s[i]);
+      scale *= 10.0;
+    }
+  }
+  value = static_cast<double>(f) / scale;
+  return true;
+}
+
 /// DIGITS[.DIGITS]: the value and the number of digits before the point.
 bool decimal(std::string_view s, double& value, std::size_t& int_digits) {
   std::size_t i = 0;
@@ -38,17 +53,10 @@ bool decimal(std::string_view s, double& value, std::size_t& int_digits) {
   while (i < s.size() && is_digit(s[i])) x = x * 10.0 + digit(s[i++]);
   int_digits = i;
   if (i == 0) return false;
-  if (i < s.size()) {
-    if (s[i++] != '.') return false;
-    double scale = 0.1;
-    while (i < s.size() && is_digit(s[i])) {
-      x += digit(s[i++]) * scale;
-      scale *= 0.1;
-    }
-    if (i != s.size()) return false;
-  }
-  value = x;
-  return std::isfinite(x);
+  double f = 0.0;
+  if (i < s.size() && (s[i] != '.' || !fraction(s.substr(i + 1), f))) return false;
+  value = x + f;
+  return std::isfinite(value);
 }
 
 /// The fields of one sentence and the error prefix that names them.
@@ -61,6 +69,7 @@ class Sentence {
   [[nodiscard]] std::string_view operator[](std::size_t i) const {
     return i < fields_.size() ? fields_[i] : std::string_view{};
   }
+  [[nodiscard]] std::string_view address() const { return address_; }
   [[nodiscard]] Error bad(std::size_t i, const std::string& expected) const {
     return fail(ErrorCode::kParse, "NMEA $" + std::string(address_) + " field " +
                                        std::to_string(i) + " (" + names_[i] + ") " +
@@ -73,21 +82,13 @@ class Sentence {
     if (s.empty()) return {};
     bool ok = s.size() >= 6;
     for (std::size_t k = 0; ok && k < 6; ++k) ok = is_digit(s[k]);
-    double fraction = 0.0;
-    if (ok && s.size() > 6) {
-      ok = s[6] == '.';
-      double scale = 0.1;
-      for (std::size_t k = 7; ok && k < s.size(); ++k) {
-        ok = is_digit(s[k]);
-        fraction += (ok ? digit(s[k]) : 0u) * scale;
-        scale *= 0.1;
-      }
-    }
+    double frac = 0.0;
+    if (ok && s.size() > 6) ok = s[6] == '.' && fraction(s.substr(7), frac);
     if (ok) {
       fix.hour = digit(s[0]) * 10 + digit(s[1]);
       fix.minute = digit(s[2]) * 10 + digit(s[3]);
       const unsigned whole = digit(s[4]) * 10 + digit(s[5]);
-      fix.second = whole + fraction;
+      fix.second = whole + frac;
       ok = fix.hour < 24 && fix.minute < 60 && whole <= 60;  // 60: a leap second
     }
     if (!ok) return bad(i, "hhmmss[.sss] UTC (hour below 24, minute below 60, second up to 60)");
@@ -207,7 +208,8 @@ constexpr const char* kGgaNames[kMaxFields] = {"address",
 
 Status parse_rmc(const Sentence& s, std::size_t count, NmeaFix& fix) {
   if (count < 10) {
-    return fail(ErrorCode::kParse, "NMEA $GPRMC: " + std::to_string(count - 1) +
+    return fail(ErrorCode::kParse, "NMEA $" + std::string(s.address()) + ": " +
+                                       std::to_string(count - 1) +
                                        " fields, expected at least 9 (through the date)");
   }
   if (auto st = s.time(1, fix); !st) return st;
@@ -249,7 +251,8 @@ Status parse_rmc(const Sentence& s, std::size_t count, NmeaFix& fix) {
 
 Status parse_gga(const Sentence& s, std::size_t count, NmeaFix& fix) {
   if (count < 10) {
-    return fail(ErrorCode::kParse, "NMEA $GPGGA: " + std::to_string(count - 1) +
+    return fail(ErrorCode::kParse, "NMEA $" + std::string(s.address()) + ": " +
+                                       std::to_string(count - 1) +
                                        " fields, expected at least 9 (through the altitude)");
   }
   if (auto st = s.time(1, fix); !st) return st;

@@ -50,6 +50,21 @@ Result<LiveSources> open_live_sources(const DriversConfig& config, std::size_t m
                          std::to_string(l.data_port));
   }
   out.lidar = std::move(*lidar_source);
+  // VLP-16 position packets on their own port (lidar.position_port; 0 = off; not for the XT32).
+  std::string position;
+  if (l.model == LidarModel::kVelodyneVlp16 && l.position_port > 0) {
+    net::UdpReceiverOptions ps;
+    ps.bind_address = l.bind_address;
+    ps.port = static_cast<std::uint16_t>(l.position_port);
+    auto receiver = lidar::Vlp16PositionReceiver::open(ps);
+    if (!receiver) {
+      return with_keys(std::move(receiver).error(),
+                       "lidar.bind_address:lidar.position_port = " + l.bind_address + ":" +
+                           std::to_string(l.position_port));
+    }
+    position = ", position udp " + l.bind_address + ":" + std::to_string((*receiver)->port());
+    out.lidar->attach_position_receiver(std::move(*receiver));
+  }
 
   const PoseInputConfig& p = config.poses;
   pose::PoseReceiverOptions po;
@@ -70,7 +85,7 @@ Result<LiveSources> open_live_sources(const DriversConfig& config, std::size_t m
   out.poses = std::move(*pose_source);
   out.description =
       "lidar udp " + l.bind_address + ":" + std::to_string(out.lidar->port()) + " (" +
-      out.lidar->sensor_model() + "), poses " +
+      out.lidar->sensor_model() + ")" + position + ", poses " +
       (p.udp_port > 0 ? "udp " + p.bind_address + ":" + std::to_string(out.poses->port())
                       : "unix " + p.socket_path);
   return out;

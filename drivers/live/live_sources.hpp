@@ -20,13 +20,15 @@ struct LiveSources {
   std::unique_ptr<pose::UdpPoseSource> poses;
   lidar::SensorModel model;     ///< the sensor model and calibration the packets are decoded with
   std::string calibration_csv;  ///< text of lidar.calibration_file (empty: the nominal table)
-  std::string description;      ///< "lidar udp ADDR:PORT (xt32), poses udp ADDR:PORT" (bound ports)
+  /// "lidar udp ADDR:PORT (xt32)[, position udp ADDR:PORT], poses udp ADDR:PORT" (bound ports)
+  std::string description;
 };
 
 /// Binds the LiDAR data port and the pose socket (UDP port or Unix socket) of `config`. An error
 /// names the configuration keys of the socket that failed (e.g. `lidar.bind_address:
 /// lidar.data_port = 0.0.0.0:2368: ... bind: Address already in use`).
 /// `max_keyframes`: the largest pose graph accepted (the runtime's memory.max_keyframes).
+/// For the VLP-16, also lidar.position_port unless 0 (LiveSources::lidar->position_receiver()).
 Result<LiveSources> open_live_sources(const DriversConfig& config, std::size_t max_keyframes,
                                       const hal::Clock& monotonic_clock);
 

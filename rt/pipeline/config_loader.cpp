@@ -557,8 +557,8 @@ const std::vector<Field>& schema() {
         text("lidar", "bind_address", SYLVA_AT(drivers.lidar.bind_address), "UDP address to bind"));
     s.push_back(integer("lidar", "data_port", SYLVA_AT(drivers.lidar.data_port), 1, 65535,
                         "UDP data port"));
-    s.push_back(integer("lidar", "position_port", SYLVA_AT(drivers.lidar.position_port), 1, 65535,
-                        "VLP-16 position packet port"));
+    s.push_back(integer("lidar", "position_port", SYLVA_AT(drivers.lidar.position_port), 0, 65535,
+                        "VLP-16 position packet port (vlp16 only); 0 = off"));
     s.push_back(integer("lidar", "receive_buffer_bytes",
                         SYLVA_AT(drivers.lidar.receive_buffer_bytes), 65536, 1 << 30,
                         "socket receive buffer"));
