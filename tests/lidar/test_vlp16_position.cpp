@@ -9,34 +9,14 @@
 
 #include "core/base/alloc_guard.hpp"
 #include "drivers/lidar/vlp16_position.hpp"
+#include "tests/lidar/vlp16_position_builder.hpp"
 
 namespace sylva::lidar {
 namespace {
 
 using Bytes = std::vector<std::byte>;
-
-// NMEA checksum: XOR of the characters between '$' and '*', as two upper-case hex digits.
-std::string with_checksum(const std::string& body) {
-  unsigned x = 0;
-  for (const char c : body) x ^= static_cast<unsigned char>(c);
-  char hex[3];
-  std::snprintf(hex, sizeof hex, "%02X", x);
-  return "$" + body + "*" + hex;
-}
-
-// A 512-byte payload: 198 null bytes, the timestamp (u32 LE, µs past the hour), the PPS status,
-// 3 null bytes, then `nmea` (as given: the caller adds CR LF) and null padding.
-Bytes position_packet(std::uint32_t timestamp_us, std::uint8_t pps, const std::string& nmea) {
-  Bytes b(512, std::byte{0});
-  for (int i = 0; i < 4; ++i) {
-    b[198 + static_cast<std::size_t>(i)] = static_cast<std::byte>((timestamp_us >> (8 * i)) & 0xFF);
-  }
-  b[202] = static_cast<std::byte>(pps);
-  for (std::size_t i = 0; i < nmea.size() && 206 + i < b.size(); ++i) {
-    b[206 + i] = static_cast<std::byte>(nmea[i]);
-  }
-  return b;
-}
+using test::position_packet;
+using test::with_checksum;
 
 Bytes rmc_packet(const std::string& body, std::uint8_t pps = 2, std::uint32_t ts = 2'442'968'444) {
   return position_packet(ts, pps, with_checksum(body) + "\r\n");

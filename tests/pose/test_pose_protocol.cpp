@@ -318,6 +318,7 @@ TEST(LiveSources, OpenFromTheConfiguration) {
   c.lidar.model = LidarModel::kVelodyneVlp16;
   c.lidar.bind_address = "127.0.0.1";
   c.lidar.data_port = 0;
+  c.lidar.position_port = 0;  // off: 8308 may be taken (LiveSources.Vlp16PositionPort* bind one)
   c.poses.socket_path = "/tmp/sylva_test_live_" + std::to_string(::getpid()) + ".sock";
   hal::ManualClock clock;
   auto s = live::open_live_sources(c, 1000, clock);
