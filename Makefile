@@ -58,7 +58,7 @@ docs: release
 
 # libFuzzer campaigns, FUZZ_SECONDS per parser (docs/FUZZING.md); not part of `make test`.
 FUZZ_SECONDS ?= 600
-FUZZ_TARGETS = fuzz_xt32 fuzz_vlp16 fuzz_pose fuzz_can_mapping fuzz_candump fuzz_mcap fuzz_las fuzz_ply fuzz_pcd fuzz_toml
+FUZZ_TARGETS = fuzz_xt32 fuzz_vlp16 fuzz_vlp16_position fuzz_pose fuzz_can_mapping fuzz_candump fuzz_mcap fuzz_las fuzz_ply fuzz_pcd fuzz_toml
 fuzz: release
 	cmake --preset fuzz >/dev/null
 	cmake --build build/fuzz -j $(JOBS) --target $(FUZZ_TARGETS)

@@ -10,7 +10,7 @@ seconds=${1:?usage: run_campaigns.sh SECONDS [TARGET...]}
 shift
 targets=("$@")
 if ((${#targets[@]} == 0)); then
-  targets=(xt32 vlp16 pose can_mapping candump mcap las ply pcd toml)
+  targets=(xt32 vlp16 vlp16_position pose can_mapping candump mcap las ply pcd toml)
 fi
 root=$(cd "$(dirname "$0")/../.." && pwd)
 seeds=$root/build/fuzz/seeds_$$  # per run: campaigns may run side by side
@@ -27,6 +27,7 @@ for t in "${targets[@]}"; do
   marker=$(mktemp)
   "$root/build/fuzz/tests/fuzz_$t" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix="$artifacts" "$corpus" "$seeds/$t" \
+    $([ -d "$root/tests/fuzz/corpus/$t" ] && echo "$root/tests/fuzz/corpus/$t") \
     >"$log" 2>&1 || status=$?
   elapsed=$(($(date +%s) - start))
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")

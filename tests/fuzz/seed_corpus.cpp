@@ -23,6 +23,7 @@
 #include "drivers/lidar/xt32_encoder.hpp"
 #include "drivers/mcap/recording.hpp"
 #include "drivers/pose/pose_protocol.hpp"
+#include "tests/lidar/vlp16_position_builder.hpp"
 
 namespace fs = std::filesystem;
 using sylva::StampNs;
@@ -214,6 +215,27 @@ void toml_seeds(const fs::path& out, const fs::path& source) {
 
 }  // namespace
 
+// VLP-16 position packets built from the manual's layout (tests/lidar/vlp16_position_builder.hpp),
+// besides the ones committed in tests/fuzz/corpus/vlp16_position/.
+void vlp16_position_seeds(const fs::path& out) {
+  const fs::path dir = out / "vlp16_position";
+  using sylva::test::position_packet;
+  using sylva::test::with_checksum;
+  put(dir, "rmc",
+      position_packet(600'000'000, 2,
+                      with_checksum("GPRMC,121000,A,6408.0000,N,02157.0000,W,3.2,"
+                                    "180.0,211226,,,A") +
+                          "\r\n"));
+  put(dir, "gga_south_west",
+      position_packet(5, 1,
+                      with_checksum("GNGGA,235959.999,2254.0600,S,04310.2200,W,2,12,0.7,-3.5,M,"
+                                    "-5.1,M,1.0,0001") +
+                          "\r\n"));
+  put(dir, "empty", position_packet(0, 0, ""));
+  put(dir, "unknown_sentence", position_packet(7, 2, with_checksum("GPGSV,3,1,11,03,03,111,00")));
+  put_text(dir, "sentence_only_short", "$GPRMC,1*00");
+}
+
 int main(int argc, char** argv) {
   if (argc != 4) {
     std::fprintf(stderr, "usage: fuzz_seed_corpus OUT SHARED_DATA SOURCE_DIR\n");
@@ -227,6 +249,7 @@ int main(int argc, char** argv) {
   recording_seed(out);
   cloud_seeds(out, shared);
   toml_seeds(out, source);
+  vlp16_position_seeds(out);
   std::printf("fuzz seed corpus: %zu files in %s\n", written, out.string().c_str());
   return 0;
 }

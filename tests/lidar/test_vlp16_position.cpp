@@ -281,5 +281,43 @@ TEST(Vlp16Position, ParsingAValidPacketAllocatesNothing) {
   EXPECT_TRUE(ok);
 }
 
+// The committed fuzz seeds (tests/fuzz/corpus/vlp16_position/) are what their names say.
+TEST(Vlp16Position, CommittedFuzzSeedsParseAsNamed) {
+  const std::string dir = std::string(SYLVA_SOURCE_DIR) + "/tests/fuzz/corpus/vlp16_position/";
+  const auto read = [&](const std::string& name) {
+    Bytes b(512);
+    std::FILE* f = std::fopen((dir + name).c_str(), "rb");
+    EXPECT_NE(f, nullptr) << dir + name;
+    if (f == nullptr) return Bytes{};
+    b.resize(std::fread(b.data(), 1, b.size() + 1, f));
+    std::fclose(f);
+    return b;
+  };
+  auto nw = parse_vlp16_position(read("rmc_locked_nw"));
+  ASSERT_TRUE(nw) << nw.error().describe();
+  EXPECT_EQ(nw->pps, PpsStatus::kLocked);
+  EXPECT_GT(nw->nmea.latitude_deg, 0.0);
+  EXPECT_LT(nw->nmea.longitude_deg, 0.0);
+  auto se = parse_vlp16_position(read("rmc_sync_se"));
+  ASSERT_TRUE(se) << se.error().describe();
+  EXPECT_EQ(se->pps, PpsStatus::kSynchronizing);
+  EXPECT_LT(se->nmea.latitude_deg, 0.0);
+  EXPECT_GT(se->nmea.longitude_deg, 0.0);
+  EXPECT_EQ(se->nmea.mode, 'D');
+  auto v = parse_vlp16_position(read("rmc_void_no_position"));
+  ASSERT_TRUE(v) << v.error().describe();
+  EXPECT_FALSE(v->nmea.fix_valid);
+  auto g = parse_vlp16_position(read("gga_fix"));
+  ASSERT_TRUE(g) << g.error().describe();
+  EXPECT_EQ(g->nmea.sentence, NmeaSentence::kGga);
+  EXPECT_DOUBLE_EQ(g->nmea.altitude_m, 545.4);
+  auto e = parse_vlp16_position(read("no_gps_pps_error"));
+  ASSERT_TRUE(e) << e.error().describe();
+  EXPECT_EQ(e->pps, PpsStatus::kError);
+  EXPECT_EQ(e->nmea.sentence, NmeaSentence::kNone);
+  EXPECT_NE(error_of(read("bad_checksum")).find("NMEA checksum: sentence says 0x00"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace sylva::lidar

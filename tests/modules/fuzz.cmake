@@ -7,7 +7,7 @@ if(SYLVA_PORTABLE_ONLY)
   return()
 endif()
 
-set(SYLVA_FUZZ_TARGETS xt32 vlp16 pose can_mapping candump mcap las ply pcd toml)
+set(SYLVA_FUZZ_TARGETS xt32 vlp16 vlp16_position pose can_mapping candump mcap las ply pcd toml)
 set(SYLVA_FUZZ_SEEDS ${CMAKE_CURRENT_BINARY_DIR}/fuzz_seeds)
 set(SYLVA_FUZZ_DIR ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
 
@@ -39,6 +39,9 @@ foreach(name IN LISTS SYLVA_FUZZ_TARGETS)
     set(inputs ${SYLVA_FUZZ_SEEDS}/${name})
     if(EXISTS ${SYLVA_FUZZ_DIR}/regressions/${name})
       list(APPEND inputs ${SYLVA_FUZZ_DIR}/regressions/${name})
+    endif()
+    if(EXISTS ${SYLVA_FUZZ_DIR}/corpus/${name})  # committed seeds
+      list(APPEND inputs ${SYLVA_FUZZ_DIR}/corpus/${name})
     endif()
     add_test(NAME fuzz.replay_${name} COMMAND fuzz_replay_${name} ${inputs})
     set_tests_properties(fuzz.replay_${name} PROPERTIES FIXTURES_REQUIRED fuzz_seeds LABELS unit)
