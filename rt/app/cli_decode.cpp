@@ -2,12 +2,14 @@
 // the revolution assembler, with the counts an operator needs to trust it.
 #include <iostream>
 #include <map>
+#include <optional>
 #include <string>
 
 #include "drivers/io/point_cloud_io.hpp"
 #include "drivers/lidar/pcap.hpp"
 #include "drivers/lidar/revolution_assembler.hpp"
 #include "drivers/lidar/vlp16_packet.hpp"
+#include "drivers/lidar/vlp16_position.hpp"
 #include "drivers/lidar/xt32_packet.hpp"
 #include "rt/app/cli.hpp"
 
@@ -20,6 +22,7 @@ struct DecodeArgs {
   std::string calibration;
   std::string return_mode = "dual";
   int port = 2368;
+  int position_port = lidar::kVlp16PositionPort;  ///< VLP-16 position packets; 0 = not looked at
   std::string out;
   long revolution = -1;  ///< -1: every revolution into one cloud
   double min_range_m = -1.0;
@@ -82,6 +85,9 @@ int run_decode(const DecodeArgs& args) {
   std::uint64_t revolutions = 0, complete = 0, written = 0, on_port = 0, other_ports = 0;
   std::uint64_t wrong_size = 0, invalid = 0, dropped = 0;
   std::map<std::string, std::uint64_t> first_errors;
+  // VLP-16 position packets (their own port): counted, checked, never decoded into the cloud.
+  std::uint64_t positions = 0, positions_bad = 0, position_fixes = 0;
+  std::optional<lidar::Vlp16Position> last_position;
   const auto on_scan = [&](const lidar::Scan& scan) {
     ++revolutions;
     complete += scan.complete ? 1 : 0;
@@ -95,6 +101,21 @@ int run_decode(const DecodeArgs& args) {
   };
   for (std::size_t i = 0; i < file->packets.size(); ++i) {
     const lidar::PcapPacket& packet = file->packets[i];
+    if (!xt32 && args.position_port > 0 && args.position_port != args.port &&
+        packet.dst_port == args.position_port) {
+      ++positions;
+      auto p = lidar::parse_vlp16_position(packet.payload);
+      if (!p) {
+        if (positions_bad++ < 3) {
+          std::cerr << "sylva decode: warning: record " << packet.record_index << ": "
+                    << p.error().message << "\n";
+        }
+        continue;
+      }
+      position_fixes += p->nmea.fix_valid ? 1 : 0;
+      last_position = *p;
+      continue;
+    }
     if (packet.dst_port != args.port) {
       ++other_ports;
       continue;
@@ -128,8 +149,18 @@ int run_decode(const DecodeArgs& args) {
             << " not UDP/IPv4)\n"
             << "  packets: " << on_port << " on port " << args.port << ", " << other_ports
             << " on other ports, " << wrong_size << " of another size, " << invalid << " invalid\n"
-            << "  lost packets: " << assembler.counters().lost_packets << "\n"
-            << "  revolutions: " << revolutions << " (" << complete << " complete)\n"
+            << "  lost packets: " << assembler.counters().lost_packets << "\n";
+  if (!xt32 && args.position_port > 0 && args.position_port != args.port) {
+    std::cout << "  position packets: " << positions << " on port " << args.position_port << ", "
+              << positions_bad << " invalid, " << position_fixes << " with a valid fix";
+    if (last_position) {
+      std::cout << "; last: PPS " << lidar::pps_status_name(last_position->pps) << ", "
+                << (last_position->sentence().empty() ? std::string("no NMEA sentence")
+                                                      : std::string(last_position->sentence()));
+    }
+    std::cout << "\n";
+  }
+  std::cout << "  revolutions: " << revolutions << " (" << complete << " complete)\n"
             << "  points: " << cloud.points.size() << " written from " << written
             << " revolution(s); " << dropped << " returns dropped by range/FOV\n";
   if (args.revolution >= 0 && written == 0) {
@@ -166,6 +197,10 @@ void add_decode_command(CLI::App& app, CliState& state) {
       ->check(CLI::IsMember({"strongest", "last", "dual"}));
   cmd->add_option("--port", args.port, "UDP destination port of the data packets (default 2368)")
       ->check(CLI::Range(1, 65535));
+  cmd->add_option("--position-port", args.position_port,
+                  "VLP-16: UDP destination port of the position packets, counted and checked "
+                  "(default 8308; 0 = count them with the other ports)")
+      ->check(CLI::Range(0, 65535));
   cmd->add_option("--out", args.out, "Output cloud, .ply or .pcd")->required();
   cmd->add_option("--revolution", args.revolution,
                   "Write only this revolution (0 = the first, usually partial); default: all")

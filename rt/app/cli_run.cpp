@@ -129,6 +129,20 @@ void print_live_counters(const char* who, const live::LiveSources& l) {
   if (!l.lidar->last_drop_reason().empty()) {
     std::printf("  %s live lidar: last drop: %s\n", who, l.lidar->last_drop_reason().c_str());
   }
+  if (const lidar::Vlp16PositionReceiver* pr = l.lidar->position_receiver()) {
+    const lidar::Vlp16PositionCounters& q = pr->counters();
+    std::printf(
+        "  %s live lidar position port %u: %llu datagrams: %llu packets, %llu bad; %llu valid "
+        "fixes; last PPS %s, last fix %s\n",
+        who, static_cast<unsigned>(pr->port()), static_cast<unsigned long long>(q.datagrams),
+        static_cast<unsigned long long>(q.packets), static_cast<unsigned long long>(q.bad),
+        static_cast<unsigned long long>(q.valid_fixes), lidar::pps_status_name(q.last_pps),
+        q.last_fix_valid ? "valid" : "not valid");
+    if (!pr->last_drop_reason().empty()) {
+      std::printf("  %s live lidar position port: last drop: %s\n", who,
+                  pr->last_drop_reason().c_str());
+    }
+  }
   if (!l.poses->last_drop_reason().empty()) {
     std::printf("  %s live poses: last drop: %s\n", who, l.poses->last_drop_reason().c_str());
   }
