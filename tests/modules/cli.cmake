@@ -45,9 +45,9 @@ sylva_cli_test(send_poses_g2o_needs_stamps 2 "cannot open|--stamps" send-poses -
 sylva_cli_test(soak_udp_short 0 "lost 0, reordered 0.*kernel drops 0" soak-udp --sensor vlp16 --return strongest --seconds 1)
 
 # sylva decode on a VLP-16 capture with position packets on port 8308 (generated fixture: 4 data
-# packets, 3 position packets of which one has a wrong NMEA checksum).
+# packets, 3 position packets of which one has a wrong NMEA checksum; stderr comes after stdout).
 sylva_cli_test(decode_vlp16_position_packets 0
-  "position packet: NMEA checksum: sentence says 0x00.*packets: 4 on port 2368, 0 on other ports, 0 of another size, 0 invalid.*position packets: 3 on port 8308, 1 invalid, 1 with a valid fix. last: PPS locked, .GPRMC,120002,A,3351.5230,S"
+  "packets: 4 on port 2368, 0 on other ports, 0 of another size, 0 invalid.*position packets: 3 on port 8308, 1 invalid, 1 with a valid fix. last: PPS locked, .GPRMC,120002,A,3351.5230,S.*warning: record 4: position packet: NMEA checksum: sentence says 0x00"
   decode --pcap ${F}/vlp16_with_position.pcap --sensor vlp16 --out ${CMAKE_CURRENT_BINARY_DIR}/vlp16_position.ply)
 sylva_cli_test(decode_vlp16_position_port_off 0
   "packets: 4 on port 2368, 3 on other ports, 0 of another size, 0 invalid"
