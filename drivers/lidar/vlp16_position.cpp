@@ -234,9 +234,16 @@ Status parse_rmc(const Sentence& s, std::size_t count, NmeaFix& fix) {
       fix.month = digit(date[2]) * 10 + digit(date[3]);
       const unsigned yy = digit(date[4]) * 10 + digit(date[5]);
       fix.year = yy < 80 ? 2000 + yy : 1900 + yy;
-      ok = fix.day >= 1 && fix.day <= 31 && fix.month >= 1 && fix.month <= 12;
+      ok = fix.month >= 1 && fix.month <= 12 && fix.day >= 1;
+      if (ok) {
+        const std::int64_t first = wire::days_from_civil(fix.year, fix.month, 1);
+        const std::int64_t next = fix.month == 12
+                                      ? wire::days_from_civil(fix.year + 1, 1, 1)
+                                      : wire::days_from_civil(fix.year, fix.month + 1, 1);
+        ok = fix.day <= next - first;
+      }
     }
-    if (!ok) return s.bad(9, "ddmmyy (day 1..31, month 1..12)");
+    if (!ok) return s.bad(9, "ddmmyy (a day of the month, month 1..12)");
     fix.has_date = true;
   }
   if (count > 12) {

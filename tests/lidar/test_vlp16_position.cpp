@@ -59,6 +59,10 @@ TEST(Vlp16Position, ParsesTheManualsExamplePacket) {
   EXPECT_TRUE(f.has_course);
   // 2011-03-16 21:40:42 UTC = 1300311642 s since the epoch.
   EXPECT_EQ(f.utc_ns(), 1'300'311'642'000'000'000);
+  // 29 February of a leap year is a date; the parser checks the day against the month.
+  auto leap = parse_vlp16_position(rmc_packet("GPRMC,000000,V,,,,,,,290224,,"));
+  ASSERT_TRUE(leap) << leap.error().describe();
+  EXPECT_EQ(leap->nmea.utc_ns(), 1'709'164'800'000'000'000);
 }
 
 TEST(Vlp16Position, EveryPpsStatus) {
@@ -237,6 +241,8 @@ TEST(Vlp16Position, MalformedFieldsAreNamed) {
       {"GPRMC,214042,A,3708.3087,N,12139.5146,W,0,361,160311,,", "field 8 (course (deg))"},
       {"GPRMC,214042,A,3708.3087,N,12139.5146,W,0,0,161311,,", "field 9 (date) \"161311\""},
       {"GPRMC,214042,A,3708.3087,N,12139.5146,W,0,0,1603,,", "field 9 (date)"},
+      {"GPRMC,214042,A,3708.3087,N,12139.5146,W,0,0,300224,,", "field 9 (date) \"300224\""},
+      {"GPRMC,214042,A,3708.3087,N,12139.5146,W,0,0,290223,,", "a day of the month"},
       {"GPRMC,214042,A,3708.3087,N,12139.5146,W,0,0,160311,,,AB", "field 12 (mode)"},
       {"GPGGA,214042,3708.3087,N,12139.5146,W,9,08,0.9,10,M,0,M,,", "field 6 (quality) \"9\""},
       {"GPGGA,214042,3708.3087,N,12139.5146,W,1,x,0.9,10,M,0,M,,", "field 7 (satellites)"},
