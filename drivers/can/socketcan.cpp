@@ -81,21 +81,26 @@ SocketCanBus::~SocketCanBus() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-void SocketCanBus::count_error(const hal::CanFrame& f) {
-  ++counters_.error_frames;
+bool count_error_frame(const hal::CanFrame& f, CanCounters& c, bool bus_off) {
+  ++c.error_frames;
   if ((f.id & CAN_ERR_BUSOFF) != 0) {
-    ++counters_.bus_off;
-    bus_off_ = true;
+    ++c.bus_off;
+    bus_off = true;
   }
-  if ((f.id & CAN_ERR_CRTL) != 0) ++counters_.controller_errors;
-  if ((f.id & CAN_ERR_PROT) != 0) ++counters_.protocol_errors;
-  if ((f.id & CAN_ERR_ACK) != 0) ++counters_.no_ack;
-  if ((f.id & CAN_ERR_LOSTARB) != 0) ++counters_.lost_arbitration;
-  if ((f.id & CAN_ERR_TRX) != 0) ++counters_.transceiver_errors;
+  if ((f.id & CAN_ERR_CRTL) != 0) ++c.controller_errors;
+  if ((f.id & CAN_ERR_PROT) != 0) ++c.protocol_errors;
+  if ((f.id & CAN_ERR_ACK) != 0) ++c.no_ack;
+  if ((f.id & CAN_ERR_LOSTARB) != 0) ++c.lost_arbitration;
+  if ((f.id & CAN_ERR_TRX) != 0) ++c.transceiver_errors;
   if ((f.id & CAN_ERR_RESTARTED) != 0) {
-    ++counters_.restarts;
-    bus_off_ = false;
+    ++c.restarts;
+    bus_off = false;
   }
+  return bus_off;
+}
+
+void SocketCanBus::count_error(const hal::CanFrame& f) {
+  bus_off_ = count_error_frame(f, counters_, bus_off_);
 }
 
 Result<std::size_t> SocketCanBus::receive(std::span<hal::CanFrame> out, int timeout_ms) {

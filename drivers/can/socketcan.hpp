@@ -26,6 +26,11 @@ struct CanCounters {
   std::uint64_t bad_frames = 0;  ///< a read that was not one can_frame, or dlc > 8: dropped
 };
 
+/// Counts one error frame (its id holds the CAN_ERR_* class bits) in `counters`; returns the
+/// bus-off state after it, given the one before (bus-off sets it, a restart clears it). Shared by
+/// SocketCanBus and the daemon's peripherals, which count error frames from any back-end.
+bool count_error_frame(const hal::CanFrame& frame, CanCounters& counters, bool bus_off);
+
 class SocketCanBus final : public hal::CanBus {
  public:
   /// Opens a raw CAN socket on `interface` (e.g. "can0") with every error class enabled.

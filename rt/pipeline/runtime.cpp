@@ -278,6 +278,7 @@ void Runtime::ingest_main() {
         assembler.add(packet_points, on_scan);
       }
       if (received > 0) ingest_batch_ms_.record(ms_between(t0, clock_->now_ns()));
+      status_packets_.store(report_.packets, std::memory_order_relaxed);
       lidar_ended = received == 0 && lidar_->link_state() == hal::LinkState::kEnded;
     }
     if (!poses_ended) {
@@ -420,7 +421,31 @@ void Runtime::observe_payloads(StampNs origin_ns) {
                      static_cast<unsigned long long>(per_payload));
       }
     }
+    publish_status();
   }
+}
+
+void Runtime::publish_status() {
+  std::uint32_t reconstructed = 0;
+  for (const TreeRecord& t : mission_.trees().trees()) {
+    if (t.alive && t.id < mission_.results().size() && mission_.results()[t.id].reconstructed) {
+      ++reconstructed;
+    }
+  }
+  status_payloads_.store(report_.payloads, std::memory_order_relaxed);
+  status_deadline_misses_.store(ladder_->deadline_misses(), std::memory_order_relaxed);
+  status_trees_reconstructed_.store(reconstructed, std::memory_order_relaxed);
+  status_level_.store(static_cast<std::uint8_t>(ladder_->level()), std::memory_order_relaxed);
+}
+
+RuntimeStatus Runtime::status() const noexcept {
+  RuntimeStatus s;
+  s.packets = status_packets_.load(std::memory_order_relaxed);
+  s.payloads = status_payloads_.load(std::memory_order_relaxed);
+  s.deadline_misses = status_deadline_misses_.load(std::memory_order_relaxed);
+  s.trees_reconstructed = status_trees_reconstructed_.load(std::memory_order_relaxed);
+  s.level = static_cast<rt::DegradeLevel>(status_level_.load(std::memory_order_relaxed));
+  return s;
 }
 
 void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
@@ -547,6 +572,7 @@ void Runtime::mission_main() {
   report_.terrain = terrain_ms_.summary();
   report_.reconstruction = reconstruction_ms_.summary();
   report_.payload_latency = payload_latency_ms_.summary();
+  publish_status();  // with finish()'s reconstructions
   finished_.store(true, std::memory_order_release);
 }
 

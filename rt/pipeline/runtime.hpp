@@ -103,6 +103,16 @@ struct RunReport {
   bool stopped_early = false;  ///< request_stop() before the source ended
 };
 
+/// What another thread (the supervisor: the CAN status frame, the status LED) may read while the
+/// workers run; RunReport is the workers' own until finished(). Each field is read atomically.
+struct RuntimeStatus {
+  std::uint64_t packets = 0;  ///< LiDAR packets received
+  std::uint64_t payloads = 0;
+  std::uint64_t deadline_misses = 0;
+  std::uint32_t trees_reconstructed = 0;  ///< alive trees with a reconstruction
+  rt::DegradeLevel level = rt::DegradeLevel::kNormal;
+};
+
 class Runtime {
  public:
   static constexpr std::size_t kEventRingSlots = 8192;
@@ -137,6 +147,8 @@ class Runtime {
   [[nodiscard]] bool ingest_done() const noexcept {
     return ingest_done_.load(std::memory_order_acquire);
   }
+  /// Counters for the supervisor thread (see RuntimeStatus).
+  [[nodiscard]] RuntimeStatus status() const noexcept;
   /// Waits for both threads; the error of a source that failed, if any.
   Status join();
 
@@ -156,6 +168,7 @@ class Runtime {
   void feed_scan(std::uint32_t slot, StampNs origin_ns);
   void observe_payloads(StampNs origin_ns);
   void apply_degradation();
+  void publish_status();
   StampNs origin_of(const Event& event);
 
   SylvaConfig config_{};
@@ -190,6 +203,12 @@ class Runtime {
   std::atomic<std::uint64_t> ingest_heartbeat_{0};
   std::atomic<std::uint64_t> mission_heartbeat_{0};
   std::atomic<bool> finished_{false};
+  // RuntimeStatus: written by ingest (packets) and the mission thread (the rest), read by anyone.
+  std::atomic<std::uint64_t> status_packets_{0};
+  std::atomic<std::uint64_t> status_payloads_{0};
+  std::atomic<std::uint64_t> status_deadline_misses_{0};
+  std::atomic<std::uint32_t> status_trees_reconstructed_{0};
+  std::atomic<std::uint8_t> status_level_{0};
   std::optional<Error> ingest_error_;
   std::string ingest_warning_;   // written by the ingest thread only
   std::string mission_warning_;  // written by the mission thread only
