@@ -1,10 +1,16 @@
 // `sylva replay`: hardware-in-the-loop replay. Re-sends a sylva recording (LiDAR packets, and
 // poses over the pose protocol) or a pcap capture over real sockets at the recorded timing, S times
 // faster with --speed, into a daemon listening like it would for the real sensor and SLAM system.
+// --can-log LOG --can-unix PATH also re-sends a `candump -l` log to the daemon's CAN socket
+// (can.interface = "unix:PATH") at the log's timing: its first frame goes with the recording's
+// first message (both start together, at the same --speed), or at once without a recording.
 #include <iostream>
+#include <optional>
+#include <thread>
 
 #include "drivers/hal/steady_clock.hpp"
 #include "drivers/net/udp_socket.hpp"
+#include "drivers/replay/can_log_replay.hpp"
 #include "drivers/replay/packet_replay.hpp"
 #include "rt/app/cli.hpp"
 
@@ -17,14 +23,54 @@ struct ReplayArgs {
   std::string udp = "127.0.0.1:2368";
   std::string poses_udp;
   std::string poses_unix;
+  std::string can_log;
+  std::string can_unix;
+  double can_linger_s = 0.0;
   double speed = 1.0;
   double seconds = -1.0;
   int pcap_port = 0;
 };
 
+replay::CanLogSendOptions can_options(const ReplayArgs& args) {
+  replay::CanLogSendOptions o;
+  o.speed = args.speed;
+  o.max_seconds = args.seconds;
+  o.linger_s = args.can_linger_s;
+  return o;
+}
+
+/// --can-log: the CAN log's report, or its error (status kExitFailure).
+int print_can_report(const ReplayArgs& args, const Result<replay::CanLogSendReport>& r) {
+  if (!r) {
+    std::cerr << "sylva replay: --can-log " << args.can_log << ": " << r.error().describe() << "\n";
+    return kExitFailure;
+  }
+  const can::SylvaStatus& s = r->last_status;
+  std::cout << "sylva replay: CAN log " << args.can_log << " at " << args.speed
+            << "x to unix:" << args.can_unix << "\n"
+            << "  can frames " << r->frames << " (" << r->error_frames << " error frames), refused "
+            << r->refused << "; recorded " << r->recorded_s << " s sent in " << r->wall_s
+            << " s; latest send " << r->max_late_ms << " ms after its time\n"
+            << "  received " << r->received << " frames, " << r->status_frames
+            << " status frames; last: state " << unsigned{s.state} << ", payloads " << s.payloads
+            << ", deadline misses " << s.deadline_misses << ", trees " << s.trees << ", counter "
+            << unsigned{r->last_counter} << "\n";
+  return kExitOk;
+}
+
 int run_replay(const ReplayArgs& args) {
+  if (args.can_log.empty() != args.can_unix.empty()) {
+    std::cerr << "sylva replay: --can-log and --can-unix go together\n";
+    return kExitUsage;
+  }
+  // The CAN log alone: standalone, its first frame at once.
+  if (args.recording.empty() && args.pcap.empty() && !args.can_log.empty()) {
+    hal::SteadyClock clock;
+    return print_can_report(
+        args, replay::send_candump_log(args.can_log, args.can_unix, can_options(args), clock));
+  }
   if (args.recording.empty() == args.pcap.empty()) {
-    std::cerr << "sylva replay: give exactly one of --recording and --pcap\n";
+    std::cerr << "sylva replay: give exactly one of --recording and --pcap (or only --can-log)\n";
     return kExitUsage;
   }
   replay::ReplayTargets targets;
@@ -53,9 +99,24 @@ int run_replay(const ReplayArgs& args) {
   options.speed = args.speed;
   options.max_seconds = args.seconds;
   options.pcap_port = static_cast<std::uint16_t>(args.pcap_port);
+  // With --can-log the CAN frames go on their own thread, started with the recording.
+  std::optional<Result<replay::CanLogSendReport>> can_report;
+  std::thread can_thread;
+  if (!args.can_log.empty()) {
+    can_thread = std::thread([&] {
+      hal::SteadyClock can_clock;
+      can_report =
+          replay::send_candump_log(args.can_log, args.can_unix, can_options(args), can_clock);
+    });
+  }
   hal::SteadyClock clock;
   auto report = args.pcap.empty() ? replay::send_recording(args.recording, targets, options, clock)
                                   : replay::send_pcap(args.pcap, targets, options, clock);
+  int can_status = kExitOk;
+  if (can_thread.joinable()) {
+    can_thread.join();
+    can_status = print_can_report(args, *can_report);
+  }
   if (!report) {
     std::cerr << "sylva replay: " << report.error().describe() << "\n";
     return kExitFailure;
@@ -71,7 +132,7 @@ int run_replay(const ReplayArgs& args) {
     std::cerr << "sylva replay: warning: " << report->refused
               << " datagrams refused (nobody listening)\n";
   }
-  return kExitOk;
+  return can_status;
 }
 
 void add_replay_command(CLI::App& app, CliState& state) {
@@ -86,6 +147,14 @@ void add_replay_command(CLI::App& app, CliState& state) {
   cmd->add_option("--poses-udp", args.poses_udp, "Poses (pose protocol) to HOST:PORT");
   cmd->add_option("--poses-unix", args.poses_unix,
                   "Poses (pose protocol) to a Unix datagram socket");
+  cmd->add_option("--can-log", args.can_log,
+                  "Also re-send this candump -l log's CAN frames at their timing (with the "
+                  "recording's start, or alone)");
+  cmd->add_option("--can-unix", args.can_unix,
+                  "The daemon's CAN socket: can.interface = \"unix:PATH\" (SOCK_SEQPACKET)");
+  cmd->add_option("--can-linger-s", args.can_linger_s,
+                  "After the CAN log, keep reading the daemon's status frames this long")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--speed", args.speed, "Time scale (default 1 = recorded timing)")
       ->check(CLI::Range(0.001, 1000.0));
   cmd->add_option("--seconds", args.seconds, "Send only the first N recorded seconds")

@@ -33,6 +33,7 @@
 #include "drivers/replay/recording_replay.hpp"
 #include "rt/app/cli.hpp"
 #include "rt/pipeline/marteloscope_adapter.hpp"
+#include "rt/pipeline/peripherals.hpp"
 #include "rt/pipeline/runtime.hpp"
 #include "rt/pipeline/store_replay.hpp"
 #include "rt/process_stats.hpp"
@@ -207,6 +208,19 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
     outcome.exit_status = s.error().code == ErrorCode::kCapacity ? kExitUsage : kExitFailure;
     return outcome;
   }
+  // --- Peripherals (issue 7; docs/RUNTIME.md "CAN bus and GPIO") --------------------------------
+  // [can] and [gpio] opened before the threads start (an error names the key and the device: exit
+  // 2); polled from the supervisor loop below without blocking; counters printed at the end.
+  auto peripherals = Peripherals::open(config.drivers, clock);
+  if (!peripherals) {
+    std::cerr << who << ": " << peripherals.error().describe() << "\n";
+    outcome.exit_status = kExitUsage;
+    return outcome;
+  }
+  if (!(*peripherals)->description().empty()) {
+    std::fprintf(stderr, "%s: peripherals: %s\n", who, (*peripherals)->description().c_str());
+  }
+  // --- end of the peripherals --------------------------------------------------------------------
   std::unique_ptr<store::TreeStore> tree_store;
   std::unique_ptr<StoreRecorder> recorder;
   if (!args.store.empty()) {
@@ -249,6 +263,14 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
       (void)notifier.notify("STOPPING=1\nSTATUS=finishing the mission");
       runtime.request_stop();
     }
+    // --- Peripherals: CAN, LED, PPS; the mission button stops like SIGTERM -------------------
+    if ((*peripherals)->poll(peripheral_inputs(runtime, stop_sent)).stop && !stop_sent) {
+      stop_sent = true;
+      std::fprintf(stderr, "%s: mission button: finishing the queued data and the outputs\n", who);
+      (void)notifier.notify("STOPPING=1\nSTATUS=finishing the mission (button)");
+      runtime.request_stop();
+    }
+    // --- end of the peripherals --------------------------------------------------------------
     if (notifier.watchdog_usec() > 0 && std::chrono::steady_clock::now() >= next_watchdog) {
       next_watchdog += watchdog_period;
       const std::uint64_t ingest = runtime.ingest_heartbeat();
@@ -275,6 +297,8 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
     }
     print_live_counters(who, *sources.live);
   }
+  (void)(*peripherals)->poll(peripheral_inputs(runtime, true));  // peripherals: LED "stopping"
+  print_peripheral_counters(who, **peripherals);                 // peripherals: counters
   if (!joined) {
     std::cerr << who << ": " << joined.error().describe() << "\n";
     outcome.exit_status = kExitFailure;

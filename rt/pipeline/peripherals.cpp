@@ -348,6 +348,19 @@ PeripheralActions Peripherals::poll(const PeripheralInputs& inputs) {
   return actions;
 }
 
+PeripheralInputs peripheral_inputs(const Runtime& runtime, bool stopping) {
+  const RuntimeStatus status = runtime.status();
+  PeripheralInputs in;
+  in.running = true;
+  in.stopping = stopping || runtime.ingest_done() || runtime.finished();
+  in.packets = status.packets;
+  in.payloads = status.payloads;
+  in.deadline_misses = status.deadline_misses;
+  in.trees_reconstructed = status.trees_reconstructed;
+  in.degraded = status.level != rt::DegradeLevel::kNormal;
+  return in;
+}
+
 void print_peripheral_counters(const char* who, const Peripherals& p) {
   const PeripheralCounters& c = p.counters();
   auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };

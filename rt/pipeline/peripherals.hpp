@@ -33,6 +33,7 @@
 #include "drivers/hal/can_bus.hpp"
 #include "drivers/hal/clock.hpp"
 #include "drivers/hal/gpio.hpp"
+#include "rt/pipeline/runtime.hpp"
 
 namespace sylva {
 
@@ -153,6 +154,10 @@ class Peripherals {
 /// arrived for `idle_after_ns` (lidar.link_timeout_s); running otherwise.
 gpio::PipelineState pipeline_state(const PeripheralInputs& inputs, bool can_fault,
                                    bool packets_stale);
+
+/// The inputs from a running Runtime (Runtime::status(), safe while the workers run); `stopping`:
+/// the daemon has asked it to stop (a signal or the button).
+PeripheralInputs peripheral_inputs(const Runtime& runtime, bool stopping);
 
 /// The peripherals' counters after the run, like print_live_counters (stdout, "  WHO can: ...").
 void print_peripheral_counters(const char* who, const Peripherals& peripherals);
