@@ -43,7 +43,9 @@ struct OutputConfig {
 /// The robot base's CAN bus (docs/DRIVERS.md). Signal specs: "ID BYTE_OFFSET BYTE_LENGTH le|be u|s
 /// SCALE [OFFSET]" (drivers/can/can_mapping.hpp); empty = the signal is not mapped.
 struct CanConfig {
-  std::string interface;                 ///< SocketCAN interface (e.g. "can0"); empty = no CAN
+  /// SocketCAN interface ("can0"), "unix:/path" (a SOCK_SEQPACKET socket the daemon listens on:
+  /// tests, HIL replay) or "candump:/path.log" (a log replayed); empty = no CAN.
+  std::string interface;
   std::int32_t status_frame_id = 0x5A0;  ///< sylva's status frame
   double status_period_s = 0.1;
   double heartbeat_timeout_s = 0.5;  ///< no heartbeat for this long = robot base lost

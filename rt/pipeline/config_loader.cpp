@@ -598,7 +598,9 @@ const std::vector<Field>& schema() {
                      "plot outline: hull of the trajectory and trees grown by this"));
     // [can]
     s.push_back(text("can", "interface", SYLVA_AT(drivers.can.interface),
-                     "SocketCAN interface of the robot base (e.g. \"can0\"); empty = no CAN"));
+                     "robot base CAN: SocketCAN interface (\"can0\"), \"unix:/path.sock\" "
+                     "(SOCK_SEQPACKET, tests and HIL replay) or \"candump:/path.log\" (log "
+                     "replay); empty = no CAN"));
     s.push_back(integer("can", "status_frame_id", SYLVA_AT(drivers.can.status_frame_id), 0,
                         0x1FFFFFFF, "id of sylva's status frame (above 0x7FF: extended)"));
     s.push_back(real("can", "status_period_s", SYLVA_AT(drivers.can.status_period_s), 0.001, 60.0,
