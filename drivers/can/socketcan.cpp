@@ -144,7 +144,8 @@ Status SocketCanBus::send(const hal::CanFrame& frame) {
   if (frame.remote) w.can_id |= CAN_RTR_FLAG;
   w.can_dlc = frame.dlc;
   std::memcpy(w.data, frame.data.data(), 8);
-  const ssize_t sent = ::send(fd_, &w, sizeof(w), MSG_DONTWAIT);
+  // MSG_NOSIGNAL: a unix peer that went away is an EPIPE to count, not a SIGPIPE that kills.
+  const ssize_t sent = ::send(fd_, &w, sizeof(w), MSG_DONTWAIT | MSG_NOSIGNAL);
   if (sent != static_cast<ssize_t>(sizeof(w))) {
     ++counters_.send_failures;
     return fail(ErrorCode::kIo, "can " + name_ + ": send id " + std::to_string(frame.id) + ": " +

@@ -436,3 +436,25 @@ TEST(Peripherals, CandumpInterfaceReplaysTheLogOnTheClock) {
 
 }  // namespace
 }  // namespace sylva
+
+namespace sylva {
+namespace {
+
+// A status frame sent to a unix peer that has just gone must be a counted failure, not a SIGPIPE
+// that kills the daemon (SocketCanBus::send uses MSG_NOSIGNAL). Default SIGPIPE disposition here.
+TEST(Peripherals, SendingToAClosedPeerIsAFailureNotASigpipe) {
+  int fds[2];
+  ASSERT_EQ(::socketpair(AF_UNIX, SOCK_SEQPACKET, 0, fds), 0);
+  can::SocketCanBus bus = can::SocketCanBus::adopt(fds[0], "pair");
+  ::close(fds[1]);
+  hal::CanFrame f;
+  f.id = 0x5A0;
+  f.dlc = 8;
+  const Status s = bus.send(f);
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("Broken pipe"), std::string::npos) << s.error().message;
+  EXPECT_EQ(bus.counters().send_failures, 1U);
+}
+
+}  // namespace
+}  // namespace sylva
