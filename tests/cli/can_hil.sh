@@ -1,14 +1,17 @@
 #!/bin/bash
-# Hardware-in-the-loop CAN, end to end: `sylva run --replay REC --speed 1` with can.interface =
-# "unix:WORK/can.sock" listens on a Unix SOCK_SEQPACKET socket; `sylva replay --can-log LOG
-# --can-unix WORK/can.sock` re-sends a candump -l log written here (heartbeats with a 1 s gap,
-# battery, wheels, an unmapped id, a remote frame, error frames: controller, bus-off, restart) at
-# its recorded timing and reads back the daemon's status frames. Passes if the daemon exits 0 and
-# counted every frame of the log in its class, saw two heartbeat losses (the gap, and the end of
-# the log), and the sender received status frames at about can.status_period_s.
-#   can_hil.sh SYLVA RECORDING BASE_CONFIG WORKDIR
+# Hardware-in-the-loop CAN, end to end: `sylva run` with can.interface = "unix:WORK/can.sock"
+# listens on a Unix SOCK_SEQPACKET socket; `sylva replay --can-log LOG --can-unix WORK/can.sock`
+# re-sends a candump -l log written here (heartbeats with a 1 s gap, battery, wheels, an unmapped
+# id, a remote frame, error frames: controller, bus-off, restart) at its recorded timing and reads
+# back the daemon's status frames. MODE "replay": the daemon replays RECORDING itself (--replay,
+# 1x) and the log is sent alone; MODE "live": the daemon runs the live back-ends and one
+# `sylva replay` sends the recording's packets (UDP), poses (Unix socket) and the CAN log together.
+# Passes if the daemon exits 0 and counted every frame of the log in its class, saw two heartbeat
+# losses (the gap, and the end of the log), and the sender received status frames at about
+# can.status_period_s.
+#   can_hil.sh SYLVA RECORDING BASE_CONFIG WORKDIR MODE
 set -u
-sylva=$1 recording=$2 base=$3 work=$4
+sylva=$1 recording=$2 base=$3 work=$4 mode=$5
 rm -rf "$work" && mkdir -p "$work"
 fail() { echo "FAIL: $*"; echo "--- daemon ---"; cat "$work/daemon.log" 2>/dev/null;
          echo "--- sender ---"; cat "$work/sender.log" 2>/dev/null; exit 1; }
@@ -30,22 +33,51 @@ heartbeats=32 batteries=5 wheels=4
 data_frames=$((heartbeats + batteries + wheels + 1 + 1))  # + unmapped + remote
 mapped=$((heartbeats + batteries + wheels))
 
-{
-  cat "$base"
-  printf '[can]\ninterface = "unix:%s/can.sock"\nstatus_period_s = 0.1\nheartbeat_timeout_s = 0.5\n' "$work"
-} >"$work/can.toml"
-"$sylva" run --config "$work/can.toml" --replay "$recording" --speed 1 --out "$work/out" \
-  >"$work/daemon.log" 2>&1 &
-pid=$!
-for _ in $(seq 1 1200); do  # up to 120 s (a Debug+ASan start-up is slow)
-  grep -q "running:" "$work/daemon.log" && break
-  kill -0 $pid 2>/dev/null || fail "the daemon exited before running"
-  sleep 0.1
+start_daemon() {
+  port=$((20000 + RANDOM % 40000))
+  {
+    cat "$base"
+    printf '[can]\ninterface = "unix:%s/can.sock"\nstatus_period_s = 0.1\nheartbeat_timeout_s = 0.5\n' "$work"
+    if [ "$mode" = live ]; then
+      printf '[sources]\nbackend = "live"\nlive_idle_end_s = 2\n'
+      printf '[lidar]\nbind_address = "127.0.0.1"\ndata_port = %s\n' "$port"
+      printf '[poses]\nsocket_path = "%s/poses.sock"\nudp_port = 0\n' "$work"
+    fi
+  } >"$work/can.toml"
+  if [ "$mode" = live ]; then
+    "$sylva" run --config "$work/can.toml" --out "$work/out" >"$work/daemon.log" 2>&1 &
+  else
+    "$sylva" run --config "$work/can.toml" --replay "$recording" --speed 1 --out "$work/out" \
+      >"$work/daemon.log" 2>&1 &
+  fi
+  pid=$!
+  for _ in $(seq 1 1200); do  # up to 120 s (a Debug+ASan start-up is slow)
+    grep -q "running:" "$work/daemon.log" && return 0
+    if ! kill -0 $pid 2>/dev/null; then
+      wait $pid
+      grep -q "bind: Address already in use" "$work/daemon.log" && return 1
+      fail "the daemon exited before running"
+    fi
+    sleep 0.1
+  done
+  kill -KILL $pid
+  fail "the daemon never reported running"
+}
+for try in 1 2 3 4 5; do
+  start_daemon && break
+  [ $try -eq 5 ] && fail "no free LiDAR port in 5 tries"
 done
-grep -q "running:" "$work/daemon.log" || { kill -KILL $pid; fail "the daemon never reported running"; }
 grep -q "peripherals: can unix:$work/can.sock" "$work/daemon.log" || fail "the daemon does not name its CAN socket"
-"$sylva" replay --can-log "$log" --can-unix "$work/can.sock" --can-linger-s 0.3 >"$work/sender.log" 2>&1 ||
-  fail "sylva replay --can-log failed"
+if [ "$mode" = live ]; then
+  "$sylva" replay --recording "$recording" --udp "127.0.0.1:$port" --poses-unix "$work/poses.sock" \
+    --can-log "$log" --can-unix "$work/can.sock" --can-linger-s 0.3 >"$work/sender.log" 2>&1 ||
+    fail "sylva replay --recording --can-log failed"
+  grep -Eq "refused [1-9]|datagrams refused" "$work/sender.log" &&
+    fail "the sender saw refused datagrams or frames"
+else
+  "$sylva" replay --can-log "$log" --can-unix "$work/can.sock" --can-linger-s 0.3 >"$work/sender.log" 2>&1 ||
+    fail "sylva replay --can-log failed"
+fi
 for _ in $(seq 1 900); do
   kill -0 $pid 2>/dev/null || break
   sleep 0.1
@@ -75,4 +107,4 @@ grep -q "warning: bus-off" "$work/daemon.log" || fail "no bus-off warning"
 grep -q "a peer connected" "$work/daemon.log" && grep -q "the peer closed" "$work/daemon.log" ||
   fail "the daemon did not see the sender connect and leave"
 [ -e "$work/can.sock" ] && fail "the daemon left its socket file behind"
-echo "ok: CAN HIL: $((data_frames + 3)) frames counted, $status_frames status frames back"
+echo "ok: CAN HIL ($mode): $((data_frames + 3)) frames counted, $status_frames status frames back"

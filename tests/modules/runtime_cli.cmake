@@ -54,15 +54,19 @@ set_tests_properties(runtime.kill_and_resume PROPERTIES FIXTURES_REQUIRED rt_rec
                      LABELS "unit;cli")
 # CAN hardware-in-the-loop (issue 7): `sylva run --replay` with can.interface = "unix:...", a
 # candump log sent by `sylva replay --can-log --can-unix`; every frame counted, status frames back.
+# runtime.can_hil_live: the live back-ends too, one `sylva replay` sending packets, poses and CAN.
 add_test(NAME runtime.can_hil
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/can_hil.sh $<TARGET_FILE:sylva> ${RT_REC}
-                 ${RT_F}/test.toml ${RT_WORK}/can_hil)
+                 ${RT_F}/test.toml ${RT_WORK}/can_hil replay)
+add_test(NAME runtime.can_hil_live
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/can_hil.sh $<TARGET_FILE:sylva> ${RT_REC}
+                 ${RT_F}/test.toml ${RT_WORK}/can_hil_live live)
 # A CAN device that cannot be opened: exit 2, the key and the device named.
 add_test(NAME runtime.can_open_error_names_the_key
          COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;run;--config;${RT_F}/can_bad_socket.toml;--replay;${RT_REC};--out;${RT_WORK}/can_bad"
                  -DEXPECT_STATUS=2 "-DEXPECT_OUTPUT=can.interface = \"unix:/nonexistent-sylva-dir/can.sock\": unix /nonexistent-sylva-dir/can.sock: bind: "
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
-set_tests_properties(runtime.can_hil runtime.can_open_error_names_the_key
+set_tests_properties(runtime.can_hil runtime.can_hil_live runtime.can_open_error_names_the_key
                      PROPERTIES FIXTURES_REQUIRED rt_recording LABELS "unit;cli")
 set_tests_properties(runtime.run_equals_process runtime.sigterm runtime.budget_too_small
                      runtime.bench_check_fails_on_a_broken_budget runtime.live_end_to_end
