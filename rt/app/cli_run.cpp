@@ -220,6 +220,7 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
   if (!(*peripherals)->description().empty()) {
     std::fprintf(stderr, "%s: peripherals: %s\n", who, (*peripherals)->description().c_str());
   }
+  (void)(*peripherals)->poll(PeripheralInputs{});  // LED and status frame: "starting"
   // --- end of the peripherals --------------------------------------------------------------------
   std::unique_ptr<store::TreeStore> tree_store;
   std::unique_ptr<StoreRecorder> recorder;
