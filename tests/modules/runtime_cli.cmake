@@ -66,6 +66,17 @@ add_test(NAME runtime.can_open_error_names_the_key
          COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;run;--config;${RT_F}/can_bad_socket.toml;--replay;${RT_REC};--out;${RT_WORK}/can_bad"
                  -DEXPECT_STATUS=2 "-DEXPECT_OUTPUT=can.interface = \"unix:/nonexistent-sylva-dir/can.sock\": unix /nonexistent-sylva-dir/can.sock: bind: "
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+# `sylva replay --can-log` with nobody listening names the key to set; --can-log needs --can-unix.
+add_test(NAME runtime.replay_can_without_a_daemon
+         COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;replay;--can-log;${RT_F}/robot.log;--can-unix;${RT_WORK}/nobody-listens.sock"
+                 -DEXPECT_STATUS=1 "-DEXPECT_OUTPUT=--can-log .*robot.log: .*nobody-listens.sock: connect: .*can.interface = \"unix:"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+add_test(NAME runtime.replay_can_log_needs_can_unix
+         COMMAND ${CMAKE_COMMAND} "-DCOMMAND=$<TARGET_FILE:sylva>;replay;--can-log;${RT_F}/robot.log"
+                 -DEXPECT_STATUS=2 "-DEXPECT_OUTPUT=--can-log and --can-unix go together"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.cmake)
+set_tests_properties(runtime.replay_can_without_a_daemon runtime.replay_can_log_needs_can_unix
+                     PROPERTIES LABELS "unit;cli")
 set_tests_properties(runtime.can_hil runtime.can_hil_live runtime.can_open_error_names_the_key
                      PROPERTIES FIXTURES_REQUIRED rt_recording LABELS "unit;cli")
 set_tests_properties(runtime.run_equals_process runtime.sigterm runtime.budget_too_small
