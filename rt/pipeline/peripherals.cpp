@@ -145,7 +145,10 @@ Result<std::unique_ptr<Peripherals>> Peripherals::open(const DriversConfig& conf
     lines.inputs_active_low = g.button_line >= 0 ? g.button_active_low : false;
     auto opened = gpio::GpiodChip::open(g.chip, lines);
     if (!opened) {
-      if (listen_fd >= 0) ::close(listen_fd);
+      if (listen_fd >= 0) {
+        ::close(listen_fd);
+        ::unlink(interface.substr(kUnixPrefix.size()).c_str());
+      }
       return fail(opened.error().code,
                   quoted_key("gpio.chip", g.chip) + ": " + opened.error().message);
     }
@@ -156,7 +159,10 @@ Result<std::unique_ptr<Peripherals>> Peripherals::open(const DriversConfig& conf
   }
   auto p = create(config, std::move(bus), std::move(chip), clock);
   if (!p) {
-    if (listen_fd >= 0) ::close(listen_fd);
+    if (listen_fd >= 0) {
+      ::close(listen_fd);
+      ::unlink(interface.substr(kUnixPrefix.size()).c_str());
+    }
     return p;
   }
   (*p)->listen_fd_ = listen_fd;

@@ -31,7 +31,7 @@ struct Peer {
     can_frame w{};
     w.can_id = can_id;
     w.can_dlc = static_cast<std::uint8_t>(data.size());
-    std::memcpy(w.data, data.data(), data.size());
+    if (!data.empty()) std::memcpy(w.data, data.data(), data.size());
     ASSERT_EQ(::send(fd, &w, sizeof(w), 0), static_cast<ssize_t>(sizeof(w)));
   }
   std::vector<can_frame> drain() const {
@@ -454,6 +454,27 @@ TEST(Peripherals, SendingToAClosedPeerIsAFailureNotASigpipe) {
   ASSERT_FALSE(s);
   EXPECT_NE(s.error().message.find("Broken pipe"), std::string::npos) << s.error().message;
   EXPECT_EQ(bus.counters().send_failures, 1U);
+}
+
+}  // namespace
+}  // namespace sylva
+
+namespace sylva {
+namespace {
+
+// A GPIO error after the unix: CAN socket was bound leaves no socket file behind.
+TEST(Peripherals, AFailedOpenRemovesTheUnixSocketFile) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("sylva_can_gpio_" + std::to_string(::getpid())))
+          .string();
+  hal::ManualClock clock;
+  DriversConfig config;
+  config.can.interface = "unix:" + path;
+  config.gpio.chip = "sylva-no-such-chip";
+  auto opened = Peripherals::open(config, clock);
+  ASSERT_FALSE(opened);
+  EXPECT_NE(opened.error().message.find("gpio.chip"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(path));
 }
 
 }  // namespace
