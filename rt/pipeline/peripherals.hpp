@@ -151,7 +151,7 @@ class Peripherals {
 /// The pipeline state from the inputs and the peripherals' own view: starting until the threads
 /// run; stopping once a stop is asked; fault while the CAN bus is off or the robot base's
 /// heartbeat is lost; degraded while the scheduler sheds work; idle while no LiDAR packet has
-/// arrived for `idle_after_ns` (lidar.link_timeout_s); running otherwise.
+/// arrived for lidar.link_timeout_s (`packets_stale`); running otherwise.
 gpio::PipelineState pipeline_state(const PeripheralInputs& inputs, bool can_fault,
                                    bool packets_stale);
 
