@@ -81,21 +81,26 @@ SocketCanBus::~SocketCanBus() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-void SocketCanBus::count_error(const hal::CanFrame& f) {
-  ++counters_.error_frames;
+bool count_error_frame(const hal::CanFrame& f, CanCounters& c, bool bus_off) {
+  ++c.error_frames;
   if ((f.id & CAN_ERR_BUSOFF) != 0) {
-    ++counters_.bus_off;
-    bus_off_ = true;
+    ++c.bus_off;
+    bus_off = true;
   }
-  if ((f.id & CAN_ERR_CRTL) != 0) ++counters_.controller_errors;
-  if ((f.id & CAN_ERR_PROT) != 0) ++counters_.protocol_errors;
-  if ((f.id & CAN_ERR_ACK) != 0) ++counters_.no_ack;
-  if ((f.id & CAN_ERR_LOSTARB) != 0) ++counters_.lost_arbitration;
-  if ((f.id & CAN_ERR_TRX) != 0) ++counters_.transceiver_errors;
+  if ((f.id & CAN_ERR_CRTL) != 0) ++c.controller_errors;
+  if ((f.id & CAN_ERR_PROT) != 0) ++c.protocol_errors;
+  if ((f.id & CAN_ERR_ACK) != 0) ++c.no_ack;
+  if ((f.id & CAN_ERR_LOSTARB) != 0) ++c.lost_arbitration;
+  if ((f.id & CAN_ERR_TRX) != 0) ++c.transceiver_errors;
   if ((f.id & CAN_ERR_RESTARTED) != 0) {
-    ++counters_.restarts;
-    bus_off_ = false;
+    ++c.restarts;
+    bus_off = false;
   }
+  return bus_off;
+}
+
+void SocketCanBus::count_error(const hal::CanFrame& f) {
+  bus_off_ = count_error_frame(f, counters_, bus_off_);
 }
 
 Result<std::size_t> SocketCanBus::receive(std::span<hal::CanFrame> out, int timeout_ms) {
@@ -139,7 +144,8 @@ Status SocketCanBus::send(const hal::CanFrame& frame) {
   if (frame.remote) w.can_id |= CAN_RTR_FLAG;
   w.can_dlc = frame.dlc;
   std::memcpy(w.data, frame.data.data(), 8);
-  const ssize_t sent = ::send(fd_, &w, sizeof(w), MSG_DONTWAIT);
+  // MSG_NOSIGNAL: a unix peer that went away is an EPIPE to count, not a SIGPIPE that kills.
+  const ssize_t sent = ::send(fd_, &w, sizeof(w), MSG_DONTWAIT | MSG_NOSIGNAL);
   if (sent != static_cast<ssize_t>(sizeof(w))) {
     ++counters_.send_failures;
     return fail(ErrorCode::kIo, "can " + name_ + ": send id " + std::to_string(frame.id) + ": " +

@@ -123,6 +123,16 @@ struct RunReport {
   bool stopped_early = false;  ///< request_stop() before the source ended
 };
 
+/// What another thread (the supervisor: the CAN status frame, the status LED) may read while the
+/// workers run; RunReport is the workers' own until finished(). Each field is read atomically.
+struct RuntimeStatus {
+  std::uint64_t packets = 0;  ///< LiDAR packets received
+  std::uint64_t payloads = 0;
+  std::uint64_t deadline_misses = 0;
+  std::uint32_t trees_reconstructed = 0;  ///< alive trees with a reconstruction
+  rt::DegradeLevel level = rt::DegradeLevel::kNormal;
+};
+
 class Runtime {
  public:
   static constexpr std::size_t kEventRingSlots = 8192;
@@ -162,6 +172,8 @@ class Runtime {
   [[nodiscard]] bool ingest_done() const noexcept {
     return ingest_done_.load(std::memory_order_acquire);
   }
+  /// Counters for the supervisor thread (see RuntimeStatus).
+  [[nodiscard]] RuntimeStatus status() const noexcept;
   /// Waits for both threads; the error of a source that failed, if any.
   Status join();
 
@@ -182,6 +194,7 @@ class Runtime {
   void observe_payloads(StampNs origin_ns);
   void apply_degradation();
   void call_payload_hook(const PayloadTiming* timing, double latency_s);
+  void publish_status();
   StampNs origin_of(const Event& event);
 
   SylvaConfig config_{};
@@ -218,6 +231,12 @@ class Runtime {
   std::atomic<bool> finished_{false};
   std::atomic<std::uint64_t> scans_dropped_ingest_{0};  // mirror of report_'s, for the hook
   PayloadHook payload_hook_;
+  // RuntimeStatus: written by ingest (packets) and the mission thread (the rest), read by anyone.
+  std::atomic<std::uint64_t> status_packets_{0};
+  std::atomic<std::uint64_t> status_payloads_{0};
+  std::atomic<std::uint64_t> status_deadline_misses_{0};
+  std::atomic<std::uint32_t> status_trees_reconstructed_{0};
+  std::atomic<std::uint8_t> status_level_{0};
   std::optional<Error> ingest_error_;
   std::string ingest_warning_;   // written by the ingest thread only
   std::string mission_warning_;  // written by the mission thread only
