@@ -13,6 +13,7 @@
 
 #include "core/algo/circle_fitters.hpp"
 #include "core/geometry/pose_math.hpp"
+#include "rt/pipeline/store_replay.hpp"
 
 namespace sylva {
 namespace {
@@ -388,61 +389,24 @@ Status Mission::resume(const store::StoreContents& contents, StampNs resume_afte
                 "resume: the mission has already started; resume a freshly configured one");
   }
   // The clusters, posed as the mission posed them when it processed each payload.
-  PoseGraphView as_processed;
-  StampNs newest_payload = std::numeric_limits<StampNs>::min();
-  for (const store::PayloadRecord& p : contents.payloads) {
-    if (auto s = tree_manager_.add_payload(p.stamp_ns, p.path_sensor); !s) {
-      return fail(s.error().code,
-                  "resume: payload " + std::to_string(p.stamp_ns) + ": " + s.error().describe());
-    }
-    if (as_processed.empty() || p.stamp_ns > as_processed.last_stamp_ns()) {
-      as_processed.append({p.stamp_ns, p.map_from_sensor});
-    }
-    for (const store::ClusterRecord& c : p.clusters) {
-      ClusterInput input;
-      input.payload_stamp_ns = p.stamp_ns;
-      input.points_sensor = c.points_sensor;
-      input.axis_point_sensor = c.axis_point_sensor;
-      input.radius_m = c.radius_m;
-      input.fitness = c.fitness;
-      if (tree_manager_.add_cluster(input, as_processed)) {
-        ++counters_.clusters;
-      } else {
-        ++counters_.clusters_rejected;
-      }
-    }
-    newest_payload = std::max(newest_payload, p.stamp_ns);
-    ++counters_.payloads_restored;
-  }
+  auto associated = associate_stored_clusters(contents, tree_manager_);
+  if (!associated) return fail(associated.error().code, "resume: " + associated.error().describe());
+  counters_.clusters += associated->clusters;
+  counters_.clusters_rejected += associated->rejected;
+  counters_.payloads_restored += associated->payloads;
   // The poses: the stored graph, then the stored payload poses after its last keyframe (they are
   // the map-frame poses the mission used). Newer graph versions replace them as usual.
-  keyframes_.clear();
-  if (contents.pose_graph && options_.use_pose_graph) {
-    keyframes_ = contents.pose_graph->keyframes;
-    graph_version_ = contents.pose_graph->version;
-  }
-  std::sort(keyframes_.begin(), keyframes_.end(),
-            [](const StampedPose& a, const StampedPose& b) { return a.stamp_ns < b.stamp_ns; });
-  const StampNs last_keyframe =
-      keyframes_.empty() ? std::numeric_limits<StampNs>::min() : keyframes_.back().stamp_ns;
-  for (const store::PayloadRecord& p : contents.payloads) {
-    if (p.stamp_ns > last_keyframe) keyframes_.push_back({p.stamp_ns, p.map_from_sensor});
-  }
-  std::sort(keyframes_.begin(), keyframes_.end(),
-            [](const StampedPose& a, const StampedPose& b) { return a.stamp_ns < b.stamp_ns; });
+  keyframes_ = stored_keyframes(contents, options_.use_pose_graph);
+  if (contents.pose_graph && options_.use_pose_graph) graph_version_ = contents.pose_graph->version;
   rebuild_pose_view();
   correction_pending_ = !keyframes_.empty();
   tree_manager_.realign(poses_);
+  StampNs newest_payload = std::numeric_limits<StampNs>::min();
   for (const store::PayloadRecord& p : contents.payloads) {
-    if (p.terrain.nx == 0 || p.terrain.ny == 0) continue;
-    TerrainGrid local;
-    local.origin_x_m = p.terrain.origin_x_m;
-    local.origin_y_m = p.terrain.origin_y_m;
-    local.resolution_m = p.terrain.resolution_m;
-    local.nx = p.terrain.nx;
-    local.ny = p.terrain.ny;
-    local.height_m = p.terrain.height_m;
-    if (auto s = terrain_.add_local(p.stamp_ns, std::move(local), poses_); !s) {
+    newest_payload = std::max(newest_payload, p.stamp_ns);
+    auto local = stored_terrain(p.terrain);
+    if (!local) continue;
+    if (auto s = terrain_.add_local(p.stamp_ns, std::move(*local), poses_); !s) {
       warn("resume: payload " + std::to_string(p.stamp_ns) +
            ": global terrain: " + s.error().describe());
     }

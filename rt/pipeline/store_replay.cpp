@@ -113,25 +113,71 @@ MissionState ReplayedMission::state() {
   return s;
 }
 
+std::vector<StampedPose> stored_keyframes(const store::StoreContents& contents, bool use_graph) {
+  std::vector<StampedPose> keyframes;
+  if (use_graph && contents.pose_graph) keyframes = contents.pose_graph->keyframes;
+  const auto by_stamp = [](const StampedPose& a, const StampedPose& b) {
+    return a.stamp_ns < b.stamp_ns;
+  };
+  std::sort(keyframes.begin(), keyframes.end(), by_stamp);
+  const StampNs last =
+      keyframes.empty() ? std::numeric_limits<StampNs>::min() : keyframes.back().stamp_ns;
+  for (const store::PayloadRecord& p : contents.payloads) {
+    if (p.stamp_ns > last) keyframes.push_back({p.stamp_ns, p.map_from_sensor});
+  }
+  std::sort(keyframes.begin(), keyframes.end(), by_stamp);
+  return keyframes;
+}
+
+Result<StoredClusterCounts> associate_stored_clusters(const store::StoreContents& contents,
+                                                      TreeManager& trees) {
+  StoredClusterCounts counts;
+  PoseGraphView as_processed;
+  for (const store::PayloadRecord& p : contents.payloads) {
+    if (auto s = trees.add_payload(p.stamp_ns, p.path_sensor); !s) {
+      return fail(s.error().code,
+                  "stored payload " + std::to_string(p.stamp_ns) + ": " + s.error().describe());
+    }
+    ++counts.payloads;
+    if (as_processed.empty() || p.stamp_ns > as_processed.last_stamp_ns()) {
+      as_processed.append({p.stamp_ns, p.map_from_sensor});
+    }
+    for (const store::ClusterRecord& c : p.clusters) {
+      ClusterInput input;
+      input.payload_stamp_ns = p.stamp_ns;
+      input.points_sensor = c.points_sensor;
+      input.axis_point_sensor = c.axis_point_sensor;
+      input.radius_m = c.radius_m;
+      input.fitness = c.fitness;
+      if (trees.add_cluster(input, as_processed)) {
+        ++counts.clusters;
+      } else {
+        ++counts.rejected;
+      }
+    }
+  }
+  return counts;
+}
+
+std::optional<TerrainGrid> stored_terrain(const store::GridRecord& grid) {
+  if (grid.nx == 0 || grid.ny == 0) return std::nullopt;
+  TerrainGrid local;
+  local.origin_x_m = grid.origin_x_m;
+  local.origin_y_m = grid.origin_y_m;
+  local.resolution_m = grid.resolution_m;
+  local.nx = grid.nx;
+  local.ny = grid.ny;
+  local.height_m = grid.height_m;
+  return local;
+}
+
 Status ReplayedMission::rebuild(const store::StoreContents& contents, const SylvaConfig& config,
                                 bool reconstruct_all) {
   const MethodConfig& m = config.method;
   // Poses: the newest pose graph, then the payload poses after its last keyframe.
-  std::vector<StampedPose> keyframes;
-  std::uint64_t version = 1;
-  if (contents.pose_graph) {
-    keyframes = contents.pose_graph->keyframes;
-    version = std::max<std::uint64_t>(contents.pose_graph->version, 1);
-  }
-  const StampNs last =
-      keyframes.empty()
-          ? std::numeric_limits<StampNs>::min()
-          : std::max_element(keyframes.begin(), keyframes.end(), [](const auto& a, const auto& b) {
-              return a.stamp_ns < b.stamp_ns;
-            })->stamp_ns;
-  for (const store::PayloadRecord& p : contents.payloads) {
-    if (p.stamp_ns > last) keyframes.push_back({p.stamp_ns, p.map_from_sensor});
-  }
+  const std::uint64_t version =
+      contents.pose_graph ? std::max<std::uint64_t>(contents.pose_graph->version, 1) : 1;
+  std::vector<StampedPose> keyframes = stored_keyframes(contents, /*use_graph=*/true);
   poses_ = PoseGraphView(version, std::move(keyframes));
 
   TreeManagerCapacity capacity;
@@ -147,35 +193,15 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
   // Association in append order, each payload's clusters posed as the live mission posed them
   // (its stored pose; the clusters already in keep theirs until the realignment below): the
   // same trees form as in the live Tree Manager, up to its intermediate realignments.
-  PoseGraphView as_processed;
-  for (const store::PayloadRecord& p : contents.payloads) {
-    if (auto s = trees_.add_payload(p.stamp_ns, p.path_sensor); !s) return s;
-    ++payloads_;
-    if (as_processed.empty() || p.stamp_ns > as_processed.last_stamp_ns()) {
-      as_processed.append({p.stamp_ns, p.map_from_sensor});
-    }
-    for (const store::ClusterRecord& c : p.clusters) {
-      ClusterInput input;
-      input.payload_stamp_ns = p.stamp_ns;
-      input.points_sensor = c.points_sensor;
-      input.axis_point_sensor = c.axis_point_sensor;
-      input.radius_m = c.radius_m;
-      input.fitness = c.fitness;
-      if (!trees_.add_cluster(input, as_processed)) ++clusters_rejected_;
-    }
-  }
+  auto associated = associate_stored_clusters(contents, trees_);
+  if (!associated) return std::move(associated).error();
+  payloads_ = associated->payloads;
+  clusters_rejected_ = associated->rejected;
   // Then every cluster under the newest pose graph: re-posed, re-associated, duplicates merged.
   trees_.realign(poses_);
   for (const store::PayloadRecord& p : contents.payloads) {
-    if (p.terrain.nx > 0 && p.terrain.ny > 0) {
-      TerrainGrid local;
-      local.origin_x_m = p.terrain.origin_x_m;
-      local.origin_y_m = p.terrain.origin_y_m;
-      local.resolution_m = p.terrain.resolution_m;
-      local.nx = p.terrain.nx;
-      local.ny = p.terrain.ny;
-      local.height_m = p.terrain.height_m;
-      if (auto s = terrain_.add_local(p.stamp_ns, std::move(local), poses_); !s) return s;
+    if (auto local = stored_terrain(p.terrain)) {
+      if (auto s = terrain_.add_local(p.stamp_ns, std::move(*local), poses_); !s) return s;
     }
   }
 

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,27 @@ struct ResumePoint {
   bool finished = false;
 };
 Result<ResumePoint> load_resume_point(const store::TreeStore& store);
+
+// The pieces a rebuilt state (ReplayedMission) and a resumed one (Mission::resume) share.
+
+/// The poses of a stored mission, sorted by stamp: the newest stored pose graph's keyframes (when
+/// `use_graph`), then the stored payload poses after its last keyframe (the map-frame poses the
+/// mission used for them).
+std::vector<StampedPose> stored_keyframes(const store::StoreContents& contents, bool use_graph);
+
+/// What associate_stored_clusters() put into a Tree Manager.
+struct StoredClusterCounts {
+  std::uint64_t payloads = 0;
+  std::uint64_t clusters = 0;  ///< associated
+  std::uint64_t rejected = 0;  ///< refused by the Tree Manager
+};
+/// Adds every stored payload and its clusters to `trees` in append order, each payload's clusters
+/// posed as the mission posed them (its stored pose). The caller realigns under its poses after.
+Result<StoredClusterCounts> associate_stored_clusters(const store::StoreContents& contents,
+                                                      TreeManager& trees);
+
+/// A stored local terrain as a grid; nullopt when the payload had none.
+std::optional<TerrainGrid> stored_terrain(const store::GridRecord& grid);
 
 /// A mission state rebuilt from a store.
 class ReplayedMission {
