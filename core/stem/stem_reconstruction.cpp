@@ -331,6 +331,7 @@ bool StemReconstructor::fit_breast_height_slice(std::span<const std::span<const 
   circles_.truncate(write);
   const StemCircle dbh_circle{fit.circle.cx_m, fit.circle.cy_m, z_m, fit.circle.r_m};
   if (!circles_.try_push_back(dbh_circle)) return false;
+  breast_height_radius_m_ = fit.circle.r_m;
   std::sort(circles_.begin(), circles_.end(),
             [](const StemCircle& a, const StemCircle& b) { return a.z_m < b.z_m; });
   return true;
@@ -507,7 +508,12 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   traits_.x_m = base->x_m;
   traits_.y_m = base->y_m;
   traits_.terrain_z_m = base->terrain_z_m;
-  const auto dbh = stem_.diameter_above_terrain(used, config_.dbh_height_m);
+  // The breast-height circle was fitted at dbh_height_m above the terrain under the axis; adding
+  // it moves the axis, and so the base, by millimetres, which must not turn a stack that starts
+  // at that circle (the slices below it failed) into one without a DBH.
+  const auto dbh = traits_.dbh_from_own_slice
+                       ? std::optional<double>(2.0 * breast_height_radius_m_)
+                       : stem_.diameter_above_terrain(used, config_.dbh_height_m);
   traits_.has_dbh = dbh.has_value();
   traits_.dbh_m = dbh.value_or(0.0);
   traits_.stem_height_m = *stem_.height_above_terrain(used);

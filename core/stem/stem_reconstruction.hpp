@@ -139,6 +139,7 @@ class StemReconstructor {
   TreeTraits traits_{};
   std::uint32_t slice_points_dropped_ = 0;
   std::uint32_t refinements_rejected_ = 0;
+  double breast_height_radius_m_ = 0.0;  ///< of the breast-height slice, when it fitted
   Circle prior_{};
   bool has_prior_ = false;
 };

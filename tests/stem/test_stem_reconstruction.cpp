@@ -123,6 +123,43 @@ TEST(StemReconstruction, SlopedGridTerrain) {
   EXPECT_NEAR(t.dbh_m, 2 * SyntheticTree::radius(1.3), 0.004);
 }
 
+TEST(StemReconstruction, StackStartingAtBreastHeightKeepsItsDbh) {
+  // Nothing of the stem below 1.1 m (undergrowth, a log in front of it): the stack starts with
+  // the breast-height slice. Adding that circle moves the axis and so the base by millimetres on
+  // a sloped terrain; the DBH must not fall just below the stack because of it.
+  TerrainGrid grid;
+  grid.origin_x_m = -7.0;
+  grid.origin_y_m = -12.0;
+  grid.resolution_m = 0.5;
+  grid.nx = 41;
+  grid.ny = 41;
+  for (std::uint32_t iy = 0; iy < grid.ny; ++iy) {
+    for (std::uint32_t ix = 0; ix < grid.nx; ++ix) {
+      const double x = grid.origin_x_m + grid.resolution_m * ix;
+      const double y = grid.origin_y_m + grid.resolution_m * iy;
+      grid.height_m.push_back(static_cast<float>(0.5 + 0.15 * (x - 3.0) - 0.1 * (y + 2.0)));
+    }
+  }
+  int with_dbh = 0;
+  for (std::uint64_t seed = 0; seed < 8; ++seed) {
+    SyntheticTree tree = make_tree(kSeed + 20 + seed, false, 0.5);
+    std::erase_if(tree.points, [&](const Point3f& p) {
+      const double ground = 0.5 + 0.15 * (p.x_m - 3.0) - 0.1 * (p.y_m + 2.0);
+      return p.z_m - ground < 1.1;
+    });
+    StemReconstructor reconstructor({}, {}, capacity_for(tree.points.size()));
+    BullockFitter fitter;
+    const std::span<const Point3f> cluster(tree.points);
+    ASSERT_TRUE(reconstructor.reconstruct(std::span(&cluster, 1), {&grid, 0.0}, fitter).ok());
+    const TreeTraits& t = reconstructor.traits();
+    EXPECT_TRUE(t.dbh_from_own_slice) << seed;
+    if (!t.has_dbh) continue;
+    ++with_dbh;
+    EXPECT_NEAR(t.dbh_m, 2 * SyntheticTree::radius(1.3), 0.006) << seed;
+  }
+  EXPECT_EQ(with_dbh, 8);
+}
+
 TEST(StemReconstruction, TreeAtTheTerrainEdgeKeepsItsDbh) {
   // The terrain grid is known only from x = 4 m on (the tree stands at x = 3 m, in a payload's
   // corner): the nearest known node stands in and the DBH is still measured.
