@@ -131,6 +131,9 @@ struct TreeManagerConfig {
 struct GlobalTerrainConfig {
   double grid_resolution_m = 0.25;
   std::uint32_t max_cells = 16'000'000;
+  /// Factor on the Eq. 2 weight of a local node without ground points under it (the cloth only
+  /// bridges a gap there). The paper weights every node alike, i.e. 1.
+  double unsupported_node_weight = 0.01;
 };
 
 /// Everything the method needs, by stage.

@@ -50,6 +50,7 @@ Status Csf::configure(std::size_t max_points, const TerrainConfig& config,
   scratch_bound_.assign(cells + 1, 0.0f);
   cloth_ = TerrainGrid{};
   cloth_.height_m.reserve(cells);
+  cloth_.ground_support.reserve(cells);
   return ok_status();
 }
 
@@ -207,6 +208,7 @@ Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldSt
             kLabelNonGround);
   cloth_.nx = cloth_.ny = 0;
   cloth_.height_m.clear();
+  cloth_.ground_support.clear();
   if (stats.non_finite == cloud.size()) {
     stats.non_ground = cloud.size();
     return result;
@@ -327,12 +329,14 @@ Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldSt
   cloth_.ny = ny;
   cloth_.height_m.resize(n_cells);  // within the capacity reserved by configure()
   for (std::size_t c = 0; c < n_cells; ++c) cloth_.height_m[c] = -z_[c];
+  cloth_.ground_support.assign(n_cells, std::uint8_t{0});  // within the reserved capacity
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const Point3f& p = cloud[i];
     if (!finite(p)) continue;
     const auto h = cloth_.height_at(p.x_m, p.y_m);
     if (h && std::abs(static_cast<double>(p.z_m) - *h) < config_.class_threshold_m) {
       labels_[i] = kLabelGround;
+      cloth_.ground_support[node_of(p)] = 1;
       ++stats.ground;
     }
   }

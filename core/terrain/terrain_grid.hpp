@@ -17,6 +17,14 @@ struct TerrainGrid {
   std::uint32_t nx = 0;       ///< nodes along x
   std::uint32_t ny = 0;
   std::vector<float> height_m;  ///< nx * ny node heights, row-major (iy * nx + ix); NaN = unknown
+  /// Per node (same layout), 1 where ground points lie within half a node spacing of it, so the
+  /// height there was measured, 0 where the model only bridges a gap (occlusion, the sensor's
+  /// blind zone under its own path); empty when not known (every node counts as measured).
+  std::vector<std::uint8_t> ground_support;
+
+  [[nodiscard]] bool supported(std::uint32_t ix, std::uint32_t iy) const {
+    return ground_support.empty() || ground_support[static_cast<std::size_t>(iy) * nx + ix] != 0;
+  }
 
   [[nodiscard]] bool empty() const { return nx == 0 || ny == 0; }
   [[nodiscard]] float node(std::uint32_t ix, std::uint32_t iy) const {

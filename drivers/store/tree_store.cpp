@@ -12,7 +12,8 @@
 namespace sylva::store {
 namespace {
 
-constexpr std::uint32_t kBlobVersion = 1;
+// Version 2 added the terrain's ground support after its heights; version 1 blobs still read.
+constexpr std::uint32_t kBlobVersion = 2;
 
 std::array<std::uint32_t, 256> make_crc_table() {
   std::array<std::uint32_t, 256> table{};
@@ -99,6 +100,8 @@ std::vector<std::byte> encode_payload(const PayloadRecord& r) {
   w.put(r.terrain.ny);
   w.put(static_cast<std::uint32_t>(r.terrain.height_m.size()));
   for (float h : r.terrain.height_m) w.put(h);
+  w.put(static_cast<std::uint32_t>(r.terrain.ground_support.size()));
+  for (std::uint8_t s : r.terrain.ground_support) w.put(s);
   w.put(static_cast<std::uint32_t>(r.clusters.size()));
   for (const ClusterRecord& c : r.clusters) {
     w.put(c.axis_point_sensor.x_m);
@@ -114,7 +117,7 @@ std::vector<std::byte> encode_payload(const PayloadRecord& r) {
 bool decode_payload(std::span<const std::byte> bytes, PayloadRecord& r) {
   Reader rd(bytes);
   std::uint32_t version = 0, heights = 0, clusters = 0;
-  if (!rd.get(version) || version != kBlobVersion) return false;
+  if (!rd.get(version) || version < 1 || version > kBlobVersion) return false;
   if (!rd.get(r.stamp_ns) || !rd.get_pose(r.map_from_sensor) || !rd.get_points(r.path_sensor))
     return false;
   if (!rd.get(r.terrain.origin_x_m) || !rd.get(r.terrain.origin_y_m) ||
@@ -124,6 +127,14 @@ bool decode_payload(std::span<const std::byte> bytes, PayloadRecord& r) {
   if (static_cast<std::uint64_t>(r.terrain.nx) * r.terrain.ny != heights) return false;
   r.terrain.height_m.resize(heights);
   for (float& h : r.terrain.height_m) rd.get(h);
+  r.terrain.ground_support.clear();
+  if (version >= 2) {
+    std::uint32_t supports = 0;
+    if (!rd.get(supports) || rd.remaining() < supports) return false;
+    if (supports != 0 && supports != heights) return false;
+    r.terrain.ground_support.resize(supports);
+    for (std::uint8_t& s : r.terrain.ground_support) rd.get(s);
+  }
   if (!rd.get(clusters) || rd.remaining() / 24 < clusters) return false;
   r.clusters.resize(clusters);
   for (ClusterRecord& c : r.clusters) {

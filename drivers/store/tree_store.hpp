@@ -41,6 +41,9 @@ struct GridRecord {
   std::uint32_t nx = 0;
   std::uint32_t ny = 0;
   std::vector<float> height_m;
+  /// Per node, 1 where ground points support the height (TerrainGrid::ground_support); empty
+  /// when unknown (blobs of version 1).
+  std::vector<std::uint8_t> ground_support;
 };
 
 struct PayloadRecord {

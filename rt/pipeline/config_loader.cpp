@@ -448,6 +448,9 @@ const std::vector<Field>& schema() {
                      "spacing of the vertical rays of the global terrain"));
     s.push_back(integer("global_terrain", "max_cells", SYLVA_AT(method.global_terrain.max_cells), 1,
                         1'000'000'000, "capacity of the global terrain grid"));
+    s.push_back(real("global_terrain", "unsupported_node_weight",
+                     SYLVA_AT(method.global_terrain.unsupported_node_weight), 0.0, 1.0,
+                     "weight factor of a local node with no ground points (paper: 1)"));
     // [scheduler] Sec. IV-E
     s.push_back(real(
         "scheduler", "payload_deadline_s", SYLVA_AT(runtime.scheduler.payload_deadline_s), 0.01,

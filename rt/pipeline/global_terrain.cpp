@@ -63,8 +63,13 @@ Status GlobalTerrain::add_mesh(Local& local, const PoseGraphView& poses) {
       xyz.insert(xyz.end(),
                  {static_cast<float>(m.x()), static_cast<float>(m.y()), static_cast<float>(m.z())});
       // Eq. 2: the sensor sits at the local frame's origin.
+      // A node the cloth only bridges (no ground points under it: occlusion, or the blind zone
+      // under the sensor's own path) is trusted far less than a measured one, wherever it is.
+      const double support = g.supported(ix, iy) ? 1.0 : config_.unsupported_node_weight;
       const double w = 1.0 - std::hypot(lx, ly) / half_extent;
-      local.weights.push_back(std::max(static_cast<float>(w), kMinWeight));
+      local.weights.push_back(
+          std::max(static_cast<float>(std::max(w, static_cast<double>(kMinWeight)) * support),
+                   std::numeric_limits<float>::min()));
       vertex_of_node[static_cast<std::size_t>(iy) * g.nx + ix] = next++;
       local.min_x = std::min(local.min_x, m.x());
       local.max_x = std::max(local.max_x, m.x());

@@ -263,7 +263,7 @@ std::string terrain_json(const LiveStatus& s, const TerrainGrid& grid, std::uint
 }  // namespace
 
 TerrainGrid coarse_terrain(const TerrainGrid& grid, std::uint32_t max_cells) {
-  if (grid.empty()) return {grid.origin_x_m, grid.origin_y_m, grid.resolution_m, 0, 0, {}};
+  if (grid.empty()) return {grid.origin_x_m, grid.origin_y_m, grid.resolution_m, 0, 0, {}, {}};
   max_cells = std::max<std::uint32_t>(max_cells, 1);
   const std::uint32_t step = (std::max(grid.nx, grid.ny) + max_cells - 1) / max_cells;
   if (step <= 1) return grid;

@@ -29,7 +29,8 @@ store::PayloadRecord to_store_record(const PayloadObservation& o) {
   }
   if (o.local_terrain != nullptr) {
     const TerrainGrid& g = *o.local_terrain;
-    r.terrain = {g.origin_x_m, g.origin_y_m, g.resolution_m, g.nx, g.ny, g.height_m};
+    r.terrain = {g.origin_x_m, g.origin_y_m, g.resolution_m,  g.nx,
+                 g.ny,         g.height_m,   g.ground_support};
   }
   return r;
 }
@@ -168,6 +169,7 @@ std::optional<TerrainGrid> stored_terrain(const store::GridRecord& grid) {
   local.nx = grid.nx;
   local.ny = grid.ny;
   local.height_m = grid.height_m;
+  local.ground_support = grid.ground_support;
   return local;
 }
 

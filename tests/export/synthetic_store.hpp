@@ -59,7 +59,7 @@ inline store::StoreContents synthetic_store(const std::string& dir) {
     SyntheticTree sapling = kSapling;
     sapling.y_m += 6.0;
     r.clusters.push_back(cylinder(sapling, sensor_x_m, p));
-    r.terrain = {-20.0, -14.0, 0.5, 81, 81, std::vector<float>(81 * 81, 0.0f)};
+    r.terrain = {-20.0, -14.0, 0.5, 81, 81, std::vector<float>(81 * 81, 0.0f), {}};
     EXPECT_TRUE((*opened)->append_payload(r));
   }
   const std::vector<StampedPose> graph = {{10'000'000'000LL, {{-4, -6, 0}, {}}},

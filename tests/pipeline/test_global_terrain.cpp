@@ -57,6 +57,39 @@ TEST(GlobalTerrain, ReproducesAPlaneSeenByTwoPayloads) {
   EXPECT_GT(checked, 250);
 }
 
+TEST(GlobalTerrain, UnsupportedNodesGiveWayToMeasuredOnes) {
+  // The first payload's cloth bridges its blind zone 0.3 m too high (no ground points within 3 m
+  // of its sensor); the second payload, 8 m away, measured that ground. Eq. 2 alone would trust
+  // the first most right under its sensor; with the support factor the measured height wins.
+  const Pose s1 = at(0, 0, 1.8), s2 = at(8, 0, 1.8);
+  PoseGraphView poses(1, {{1 * kS, s1}, {2 * kS, s2}});
+  const auto blind = [](double lx, double ly) { return std::hypot(lx, ly) < 3.0; };
+  for (const double factor : {1.0, 0.01}) {
+    GlobalTerrainConfig config;
+    config.unsupported_node_weight = factor;
+    GlobalTerrain terrain;
+    ASSERT_TRUE(terrain.configure(config, 256 << 20));
+    TerrainGrid first =
+        local_grid(10.0, 0.5, [&](double x, double y) { return blind(x, y) ? -1.5 : -1.8; });
+    first.ground_support.resize(first.height_m.size());
+    for (std::uint32_t iy = 0; iy < first.ny; ++iy)
+      for (std::uint32_t ix = 0; ix < first.nx; ++ix)
+        first.ground_support[static_cast<std::size_t>(iy) * first.nx + ix] =
+            blind(first.origin_x_m + ix * 0.5, first.origin_y_m + iy * 0.5) ? 0 : 1;
+    ASSERT_TRUE(terrain.add_local(1 * kS, std::move(first), poses));
+    ASSERT_TRUE(terrain.add_local(
+        2 * kS, local_grid(10.0, 0.5, [](double, double) { return -1.8; }), poses));
+    const double under_first = *terrain.height_at(0.5, 0.0);
+    const double measured = *terrain.height_at(5.0, 0.0);
+    EXPECT_NEAR(measured, 0.0, 1e-3);
+    if (factor == 1.0) {
+      EXPECT_GT(under_first, 0.2);  // w1 = 0.95, w2 = 0.25: mostly the bridged height
+    } else {
+      EXPECT_NEAR(under_first, 0.0, 0.02);
+    }
+  }
+}
+
 TEST(GlobalTerrain, OverlapIsWeightedTowardsTheNearerSensor) {
   // Two flat local terrains 0.2 m apart in height; between the sensors the blend moves from one
   // to the other (Eq. 2: weight falls linearly with distance from each sensor).

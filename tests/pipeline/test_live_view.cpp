@@ -148,7 +148,7 @@ TEST(LiveView, StatusReportsTheDeadlineDropsDegradationAndDisk) {
 }
 
 TEST(LiveView, TerrainIsAveragedDownToTheConfiguredCells) {
-  TerrainGrid g{10.0, 20.0, 0.5, 81, 40, std::vector<float>(81 * 40, 0.0f)};
+  TerrainGrid g{10.0, 20.0, 0.5, 81, 40, std::vector<float>(81 * 40, 0.0f), {}};
   for (std::uint32_t iy = 0; iy < g.ny; ++iy) {
     for (std::uint32_t ix = 0; ix < g.nx; ++ix) g.height_m[iy * g.nx + ix] = static_cast<float>(ix);
   }

@@ -45,9 +45,10 @@ PayloadRecord make_record(std::uint64_t i, std::size_t cluster_points = 300) {
     }
     r.clusters.push_back(std::move(cl));
   }
-  r.terrain = {-10.0, -10.0, 0.5, 20, 20, {}};
+  r.terrain = {-10.0, -10.0, 0.5, 20, 20, {}, {}};
   for (int k = 0; k < 400; ++k) r.terrain.height_m.push_back(static_cast<float>(k % 20) * 0.01f);
   r.terrain.height_m[5] = std::nanf("");
+  for (int k = 0; k < 400; ++k) r.terrain.ground_support.push_back(k % 3 == 0 ? 0 : 1);
   return r;
 }
 
@@ -76,7 +77,9 @@ bool same_points(const std::vector<Point3f>& a, const std::vector<Point3f>& b) {
       return ::testing::AssertionFailure() << "cluster " << c << " of " << i;
   }
   if (got.terrain.nx != 20 || got.terrain.height_m.size() != 400 ||
-      !std::isnan(got.terrain.height_m[5]) || got.terrain.height_m[19] != want.terrain.height_m[19])
+      !std::isnan(got.terrain.height_m[5]) ||
+      got.terrain.height_m[19] != want.terrain.height_m[19] ||
+      got.terrain.ground_support != want.terrain.ground_support)
     return ::testing::AssertionFailure() << "terrain of " << i;
   return ::testing::AssertionSuccess();
 }

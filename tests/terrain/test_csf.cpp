@@ -214,6 +214,44 @@ TEST(Csf, HoleOnASlopeIsFilledFromItsRimNotFromTheNextRowNeighbour) {
   EXPECT_LT(worst_m, 0.7 * worst_scanline_m);
 }
 
+TEST(Csf, GroundSupportMarksMeasuredNodesAndNotAHole) {
+  // Flat ground with no points within 4 m of (15, 15) (the blind zone under a sensor): the cloth
+  // bridges the hole, so its nodes there carry no ground support; nodes on the sampled ground do.
+  std::mt19937 rng(kSeed + 7);
+  std::uniform_real_distribution<float> u(0.0f, 30.0f);
+  std::vector<Point3f> pts;
+  for (int i = 0; i < 40000; ++i) {
+    const float x = u(rng), y = u(rng);
+    if ((x - 15) * (x - 15) + (y - 15) * (y - 15) < 16.0f) continue;
+    pts.push_back({x, y, 0.0f});
+  }
+  Csf csf;
+  ASSERT_TRUE(csf.configure(pts.size(), test_config()).ok());
+  auto result = csf.process(pts);
+  ASSERT_TRUE(result.ok());
+  const TerrainGrid& cloth = *result->cloth;
+  ASSERT_EQ(cloth.ground_support.size(), cloth.height_m.size());
+  int hole = 0, hole_supported = 0, ground = 0, ground_supported = 0;
+  for (std::uint32_t iy = 0; iy < cloth.ny; ++iy) {
+    for (std::uint32_t ix = 0; ix < cloth.nx; ++ix) {
+      const double x = cloth.origin_x_m + ix * cloth.resolution_m;
+      const double y = cloth.origin_y_m + iy * cloth.resolution_m;
+      const double d = std::hypot(x - 15.0, y - 15.0);
+      if (d < 3.5) {
+        ++hole;
+        hole_supported += cloth.supported(ix, iy);
+      } else if (d > 4.5 && x > 1.0 && x < 29.0 && y > 1.0 && y < 29.0) {
+        ++ground;
+        ground_supported += cloth.supported(ix, iy);
+      }
+    }
+  }
+  EXPECT_GT(hole, 100);
+  EXPECT_EQ(hole_supported, 0);
+  EXPECT_GT(ground, 2000);
+  EXPECT_EQ(ground_supported, ground);  // ~11 points per 0.25 m^2 node: every one is hit
+}
+
 TEST(Csf, NonFinitePointsAreNonGroundAndCounted) {
   std::vector<Point3f> pts;
   std::vector<std::uint8_t> truth;
