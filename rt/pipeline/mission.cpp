@@ -150,19 +150,40 @@ void Mission::warn(std::string message) {
 }
 
 void Mission::rebuild_pose_view() {
-  // SLAM keyframes up to the last one, then odometry corrected by the last keyframe's correction.
-  std::vector<StampedPose> view = keyframes_;
-  StampNs after = view.empty() ? std::numeric_limits<StampNs>::min() : view.back().stamp_ns;
+  // The map pose at a stamp is the SLAM correction T_map_odom there applied to the odometry. The
+  // correction varies slowly, so it is interpolated between the keyframes (1 m apart); the poses
+  // themselves are not: in a turn the sensor yaws tens of degrees between two keyframes, and a
+  // pose interpolated from them alone was off by degrees, which moved a whole payload's stems by
+  // a metre at 20 m. After the last keyframe its correction holds. Without odometry (a resumed
+  // mission before it ties, registered payloads) the keyframes are the view.
   correction_ = Eigen::Isometry3d::Identity();
-  if (!view.empty() && !odometry_.empty()) {
-    PoseGraphView odometry_view(0, odometry_);
-    if (const auto odom_at_kf = odometry_view.pose_at(after, 1'000'000'000)) {
-      correction_ = to_isometry(view.back().pose) * to_isometry(*odom_at_kf).inverse();
+  std::vector<StampedPose> corrections;  // T_map_odom at each keyframe with odometry there
+  PoseGraphView odometry_view(0, odometry_);
+  for (const StampedPose& k : keyframes_) {
+    if (const auto odom_at_kf = odometry_view.pose_at(k.stamp_ns, 1'000'000'000)) {
+      corrections.push_back(
+          {k.stamp_ns, from_isometry(to_isometry(k.pose) * to_isometry(*odom_at_kf).inverse())});
     }
   }
+  std::vector<StampedPose> view;
+  if (corrections.empty()) {
+    view = keyframes_;
+    const StampNs after = view.empty() ? std::numeric_limits<StampNs>::min() : view.back().stamp_ns;
+    for (const StampedPose& o : odometry_) {
+      if (o.stamp_ns > after) view.push_back(o);
+    }
+    poses_.update(graph_version_, view);
+    return;
+  }
+  correction_ = to_isometry(corrections.back().pose);
+  // Keyframes older than the odometry (restored ones) stay as they are.
+  for (const StampedPose& k : keyframes_) {
+    if (k.stamp_ns < odometry_.front().stamp_ns) view.push_back(k);
+  }
+  const PoseGraphView correction_view(0, corrections);
   for (const StampedPose& o : odometry_) {
-    if (o.stamp_ns <= after) continue;
-    view.push_back({o.stamp_ns, from_isometry(correction_ * to_isometry(o.pose))});
+    const auto c = correction_view.pose_at(o.stamp_ns, std::numeric_limits<StampNs>::max());
+    view.push_back({o.stamp_ns, from_isometry(to_isometry(*c) * to_isometry(o.pose))});
   }
   poses_.update(graph_version_, view);
 }
