@@ -78,6 +78,34 @@ void BM_VoxelFilter(benchmark::State& state) {
 }
 BENCHMARK(BM_VoxelFilter)->Arg(1'000'000)->Arg(5'000'000)->Unit(benchmark::kMillisecond);
 
+// finish() alone: the part of the voxel filter inside the payload's latency window (the scans'
+// add() calls, 200 per payload as on a 20 m walk, run with the timer paused).
+void BM_VoxelFilterFinish(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const auto pts = random_box(n);
+  VoxelFilter filter;
+  // Capacity with 10 % room, as a payload that did not fill its buffer (the merge scratch).
+  if (!filter.configure(n + n / 10, 0.01).ok()) state.SkipWithError("configure failed");
+  FixedVector<Point3f> out(n);
+  std::uint64_t kept = 0, runs = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    const std::size_t step = n / 200;
+    for (std::size_t b = 0; b < n; b += step) {
+      filter.add(std::span<const Point3f>(pts.data() + b, std::min(step, n - b)));
+    }
+    runs = filter.runs();
+    state.ResumeTiming();
+    auto stats = filter.finish(out);
+    if (stats.ok()) kept = stats->kept;
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) *
+                          static_cast<std::int64_t>(n));
+  state.counters["kept"] = static_cast<double>(kept);
+  state.counters["runs"] = static_cast<double>(runs);
+}
+BENCHMARK(BM_VoxelFilterFinish)->Arg(5'000'000)->Unit(benchmark::kMillisecond);
+
 void BM_Csf(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const auto pts = forest(n);

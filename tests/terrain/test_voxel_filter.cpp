@@ -122,11 +122,71 @@ TEST(VoxelFilter, OutputTooSmallIsAnError) {
   EXPECT_EQ(stats.error().code, ErrorCode::kCapacity);
 }
 
+// The centroids of `pts` fed in `chunk`-point scans, in output order.
+std::vector<Point3f> voxelise(const std::vector<Point3f>& pts, std::size_t chunk, double size,
+                              std::size_t max_runs = VoxelFilter::kDefaultMaxRuns) {
+  VoxelFilter filter;
+  EXPECT_TRUE(filter.configure(pts.size(), size, {0.25, -0.5, 0.125}, max_runs).ok());
+  for (std::size_t begin = 0; begin < pts.size(); begin += chunk) {
+    filter.add(std::span<const Point3f>(pts.data() + begin, std::min(chunk, pts.size() - begin)));
+  }
+  FixedVector<Point3f> out(pts.size());
+  auto stats = filter.finish(out);
+  EXPECT_TRUE(stats.ok());
+  EXPECT_EQ(filter.runs(), 0u);
+  return {out.begin(), out.end()};
+}
+
+void expect_same_cloud(const std::vector<Point3f>& a, const std::vector<Point3f>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {  // same voxels in the same (key) order
+    EXPECT_NEAR(a[i].x_m, b[i].x_m, 1e-6) << i;
+    EXPECT_NEAR(a[i].y_m, b[i].y_m, 1e-6) << i;
+    EXPECT_NEAR(a[i].z_m, b[i].z_m, 1e-6) << i;
+  }
+}
+
+TEST(VoxelFilter, MergingScanRunsEqualsSortingThePayloadOnce) {
+  // Dense enough that most voxels hold points of several scans (the case the merge must get right).
+  auto pts = random_points(60000, 0.6f, kSeed + 2);
+  const auto once = voxelise(pts, pts.size(), 0.05);  // one run: the whole payload sorted at once
+  ASSERT_GT(once.size(), 1000u);
+  ASSERT_LT(once.size(), pts.size() / 4);
+  for (const std::size_t chunk : {1u, 7u, 1000u, 4099u}) {
+    SCOPED_TRACE(chunk);
+    expect_same_cloud(voxelise(pts, chunk, 0.05, 1u << 16), once);
+  }
+  // More scans than runs: the tail joins the last run and is sorted at finish().
+  expect_same_cloud(voxelise(pts, 1000, 0.05, 3), once);
+  expect_same_cloud(voxelise(pts, 1000, 0.05, 1), once);
+}
+
+TEST(VoxelFilter, TooSmallOutputKeepsTheBufferForARetry) {
+  auto pts = random_points(5000, 1.0f, kSeed + 3);
+  const auto expected = voxelise(pts, 500, 0.1);
+  VoxelFilter filter;
+  ASSERT_TRUE(filter.configure(pts.size(), 0.1, {0.25, -0.5, 0.125}).ok());
+  for (std::size_t begin = 0; begin < pts.size(); begin += 500) {
+    filter.add(std::span<const Point3f>(pts.data() + begin, 500));
+  }
+  FixedVector<Point3f> small(expected.size() - 1);
+  auto failed = filter.finish(small);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_EQ(failed.error().code, ErrorCode::kCapacity);
+  EXPECT_TRUE(small.empty());
+  FixedVector<Point3f> out(pts.size());
+  auto stats = filter.finish(out);
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->kept, expected.size());
+  expect_same_cloud({out.begin(), out.end()}, expected);
+}
+
 TEST(VoxelFilter, RejectsBadConfiguration) {
   VoxelFilter filter;
   EXPECT_FALSE(filter.configure(10, 0.0).ok());
   EXPECT_FALSE(filter.configure(10, std::numeric_limits<double>::quiet_NaN()).ok());
   EXPECT_FALSE(filter.configure(0, 0.1).ok());
+  EXPECT_FALSE(filter.configure(10, 0.1, {}, 0).ok());
 }
 
 TEST(VoxelFilter, AddAndFinishDoNotAllocate) {
