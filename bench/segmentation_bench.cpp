@@ -71,11 +71,16 @@ const Fixture& fixture() {
   return f;
 }
 
+// Arg: the capacity the segmenter is configured for; 0 = the payload's size. The mission
+// configures payload.max_points (6 M), so buffers sized by the capacity show at 6'000'000.
 void BM_PayloadSegmenterProcess(benchmark::State& state) {
   const Fixture& f = fixture();
   const auto& pts = f.payload.points_sensor;
   PayloadSegmenter seg;
-  if (!seg.configure(MethodConfig{}, pts.size()).ok()) state.SkipWithError("configure failed");
+  const auto capacity = static_cast<std::size_t>(state.range(0));
+  if (!seg.configure(MethodConfig{}, capacity == 0 ? pts.size() : capacity).ok()) {
+    state.SkipWithError("configure failed");
+  }
   std::uint64_t allocations = 0, calls = 0, axes = 0;
   for (auto _ : state) {
     allocations += alloc_guard::count_allocations([&] {
@@ -89,7 +94,11 @@ void BM_PayloadSegmenterProcess(benchmark::State& state) {
   state.counters["allocs_per_call"] =
       static_cast<double>(allocations) / static_cast<double>(std::max<std::uint64_t>(1, calls));
 }
-BENCHMARK(BM_PayloadSegmenterProcess)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PayloadSegmenterProcess)
+    ->Arg(0)
+    ->Arg(6'000'000)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_StageCsf(benchmark::State& state) {
   const Fixture& f = fixture();

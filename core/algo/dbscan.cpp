@@ -16,7 +16,7 @@ Dbscan::Dbscan(double eps_m, std::int32_t min_points, std::size_t max_points, bo
       grid_(max_points),
       core_(max_points, 0),
       stack_(max_points, 0),
-      unlabelled_(grid_.bucket_count(), 0) {}
+      unlabelled_(grid_.bucket_capacity(), 0) {}
 
 Result<DbscanStats> Dbscan::cluster(std::span<const Point3f> points, std::span<std::int32_t> labels,
                                     std::span<std::uint32_t> cluster_sizes) {
@@ -60,7 +60,7 @@ Result<DbscanStats> Dbscan::cluster(std::span<const Point3f> points, std::span<s
   constexpr std::int32_t kUnassigned = kNoise;
   // Unlabelled points per hash bucket: a bucket at zero has nothing left to claim, so expansions
   // skip it (exact: the callback would ignore all of its points). Dense stems get cheap this way.
-  std::fill(unlabelled_.begin(), unlabelled_.end(), 0u);
+  std::fill_n(unlabelled_.begin(), grid_.bucket_count(), 0u);  // this build's table only
   for (std::size_t i = 0; i < n; ++i) {
     if (grid_.is_indexed(static_cast<std::uint32_t>(i))) {
       ++unlabelled_[grid_.bucket_of_point(static_cast<std::uint32_t>(i))];

@@ -9,8 +9,7 @@ namespace sylva {
 
 void GridIndex::configure(std::size_t max_points) {
   capacity_ = max_points;
-  std::size_t table = 16;
-  while (table < 2 * max_points) table *= 2;
+  const std::size_t table = table_size_for(max_points);
   mask_ = static_cast<std::uint32_t>(table - 1);
   for (auto* v : {&x_, &y_, &z_}) v->assign(max_points, 0.0f);
   for (auto* v : {&cx_, &cy_, &cz_}) v->assign(max_points, 0);
@@ -19,6 +18,12 @@ void GridIndex::configure(std::size_t max_points) {
   sorted_.assign(max_points, 0);
   sorted_points_.assign(max_points, SortedPoint{0.0f, 0.0f, 0.0f, 0, 0, 0});
   size_ = 0;
+}
+
+std::size_t GridIndex::table_size_for(std::size_t points) {
+  std::size_t table = 16;
+  while (table < 2 * points) table *= 2;
+  return table;
 }
 
 std::int32_t GridIndex::cell_of(float v) const {
@@ -61,7 +66,12 @@ bool GridIndex::build(std::span<const Point2f> points, float cell_m) {
 }
 
 bool GridIndex::finish_build() {
-  std::fill(bucket_start_.begin(), bucket_start_.end(), 0u);
+  // The table for this build: sized by its points, not the capacity, so a small build does not
+  // pay for clearing and scanning a table sized for the largest (queries visit the same points in
+  // the same order whatever the table size; only bucket sharing changes).
+  const std::size_t table = table_size_for(size_);
+  mask_ = static_cast<std::uint32_t>(table - 1);
+  std::fill_n(bucket_start_.begin(), table + 1, 0u);
   bool any = false;
   for (int a = 0; a < 3; ++a) {
     min_cell_[a] = std::numeric_limits<std::int32_t>::max();
@@ -88,17 +98,16 @@ bool GridIndex::finish_build() {
   if (!any) {
     for (int a = 0; a < 3; ++a) min_cell_[a] = 1, max_cell_[a] = 0;  // empty ranges
   }
-  for (std::size_t b = 1; b < bucket_start_.size(); ++b) bucket_start_[b] += bucket_start_[b - 1];
+  for (std::size_t b = 1; b <= table; ++b) bucket_start_[b] += bucket_start_[b - 1];
   // Scatter in index order; bucket_start_[b] runs ahead while filling and is restored below.
   for (std::size_t i = 0; i < size_; ++i) {
     if (!indexed_[i]) continue;
     const std::uint32_t b = bucket_of(cx_[i], cy_[i], cz_[i]);
     sorted_[bucket_start_[b]++] = static_cast<std::uint32_t>(i);
   }
-  for (std::size_t b = bucket_start_.size() - 1; b > 0; --b)
-    bucket_start_[b] = bucket_start_[b - 1];
+  for (std::size_t b = table; b > 0; --b) bucket_start_[b] = bucket_start_[b - 1];
   bucket_start_[0] = 0;
-  for (std::uint32_t s = 0; s < bucket_start_.back(); ++s) {
+  for (std::uint32_t s = 0; s < bucket_start_[table]; ++s) {
     const std::uint32_t i = sorted_[s];
     sorted_points_[s] = SortedPoint{x_[i], y_[i], z_[i], cx_[i], cy_[i], cz_[i]};
   }

@@ -57,8 +57,10 @@ class GridIndex {
   template <typename Skip, typename Fn>
   void for_each_within_unless(float x, float y, float z, float radius_m, Skip&& skip_bucket,
                               Fn&& fn) const;
-  /// Buckets of the hash table, and the bucket of indexed point i.
-  [[nodiscard]] std::size_t bucket_count() const { return bucket_start_.size() - 1; }
+  /// Buckets of the hash table of the last build (a power of two, at least twice its points), the
+  /// most any build can use (set by configure), and the bucket of indexed point i.
+  [[nodiscard]] std::size_t bucket_count() const { return std::size_t{mask_} + 1; }
+  [[nodiscard]] std::size_t bucket_capacity() const { return bucket_start_.size() - 1; }
   [[nodiscard]] std::uint32_t bucket_of_point(std::uint32_t i) const {
     return bucket_of(cx_[i], cy_[i], cz_[i]);
   }
@@ -81,6 +83,7 @@ class GridIndex {
     return (h ^ (h >> 15)) & mask_;
   }
   bool finish_build();
+  static std::size_t table_size_for(std::size_t points);
 
   std::size_t capacity_ = 0;
   std::size_t size_ = 0;  // points given to build(), indexed or not
