@@ -26,6 +26,9 @@ struct SchedulerConfig {
   std::uint32_t payload_queue_depth = 4;
   double recover_below_fraction =
       0.35;  ///< step back down the ladder when a payload took less than this share
+  /// Threads a payload's segmentation runs its independent work on (the band-cylinder fits, the
+  /// nearest-axis assignment): the payload worker plus segmentation_threads - 1 helpers.
+  std::uint32_t segmentation_threads = 2;
   // Fault injection, for tests and benchmarks only: delays the chosen stage by fault_delay_ms per
   // scan (ingest), per payload (payload) or per reconstruction, for the payloads
   // [fault_first_payload, fault_first_payload + fault_payload_count) (count 0 = to the end).

@@ -90,10 +90,16 @@ bool axes_agree(const CylinderCandidate& a, const CylinderCandidate& b,
 
 }  // namespace
 
-Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_points) {
+Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_points,
+                                   std::size_t lanes) {
   configured_ = false;
   terrain_ = nullptr;
   if (Status s = check_config(config, max_points); !s.ok()) return s;
+  if (lanes < 1 || lanes > kMaxLanes) {
+    return fail(ErrorCode::kInvalidArgument, "payload segmenter: lanes: expected 1 .. " +
+                                                 std::to_string(kMaxLanes) + ", found " +
+                                                 std::to_string(lanes));
+  }
   if (Status s = csf_.configure(max_points, config.terrain); !s.ok()) return s;
   config_ = config;
   max_points_ = max_points;
@@ -102,6 +108,14 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   const std::size_t slice_points = std::min(max_points, kMaxSlicePoints);
   band_fitter_ = std::make_unique<BandCylinderFitter>(seg, slice_points);
   fitter_ = make_circle_fitter(config.reconstruction.fitter, config.rht, slice_points);
+  lanes_ = lanes;
+  lane_band_fitters_.clear();
+  lane_fitters_.clear();
+  for (std::size_t lane = 1; lane < lanes; ++lane) {
+    lane_band_fitters_.push_back(std::make_unique<BandCylinderFitter>(seg, slice_points));
+    lane_fitters_.push_back(
+        make_circle_fitter(config.reconstruction.fitter, config.rht, slice_points));
+  }
   work_.assign(max_points, Point3f{});
   source_.assign(max_points, 0);
   band_.assign(max_points, Point3f{});
@@ -123,13 +137,39 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   kept_.allocate(max_candidates);
   kept_fitness_.allocate(max_candidates);
   clusters_.allocate(max_candidates);
+  fit_tasks_.allocate(max_candidates);
+  assign_tasks_.allocate(kAssignChunksPerLane * lanes);
   configured_ = true;
   return ok_status();
 }
 
+void PayloadSegmenter::fit_task(void* self_ptr, std::size_t task, std::size_t lane) {
+  PayloadSegmenter& self = *static_cast<PayloadSegmenter*>(self_ptr);
+  FitTask& t = self.fit_tasks_[task];
+  CircleFitter& fitter = lane == 0 ? *self.fitter_ : *self.lane_fitters_[lane - 1];
+  BandCylinderFitter& band_fitter =
+      lane == 0 ? *self.band_fitter_ : *self.lane_band_fitters_[lane - 1];
+  fitter.reseed(self.config_.rht.seed);  // each cluster's fit independent of the others
+  const std::uint64_t truncated_before = band_fitter.truncated_slices();
+  t.fit = band_fitter.fit(std::span<const Point3f>(self.cluster_points_.data() + t.begin, t.count),
+                          fitter);
+  t.truncated_slices = band_fitter.truncated_slices() - truncated_before;
+}
+
+void PayloadSegmenter::assign_task(void* self_ptr, std::size_t task, std::size_t /*lane*/) {
+  PayloadSegmenter& self = *static_cast<PayloadSegmenter*>(self_ptr);
+  AssignTask& t = self.assign_tasks_[task];
+  t.stats = assign_to_axes(self.assign_points_.subspan(t.begin, t.end - t.begin), self.kept_.span(),
+                           self.config_.segmentation.assignment_max_distance_m,
+                           self.assign_labels_.subspan(t.begin, t.end - t.begin));
+}
+
 Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> points,
                                                     const Pose& map_from_sensor,
-                                                    const std::function<bool()>& should_stop) {
+                                                    const std::function<bool()>& should_stop,
+                                                    TaskRunner* runner) {
+  TaskRunner in_order;
+  TaskRunner& tasks = runner != nullptr && runner->lanes() <= lanes_ ? *runner : in_order;
   clusters_.clear();
   candidates_.clear();
   kept_.clear();
@@ -217,6 +257,9 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
       if (labels[i] == Dbscan::kNoise) continue;
       cluster_points_[sizes[static_cast<std::size_t>(labels[i])]++] = band_[i];
     }
+    // The fits of the band's clusters are independent (fit_task): run them as tasks, then take
+    // their results in cluster order.
+    fit_tasks_.clear();
     for (std::size_t c = 0; c < n_clusters; ++c) {
       const std::uint32_t begin = c == 0 ? 0 : sizes[c - 1];
       const std::uint32_t count = sizes[c] - begin;
@@ -224,19 +267,24 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
         ++stats.small_clusters;
         continue;
       }
-      fitter_->reseed(config_.rht.seed);  // each cluster's fit independent of the others
-      const std::uint64_t truncated_before = band_fitter_->truncated_slices();
-      const CylinderFit fit = band_fitter_->fit(
-          std::span<const Point3f>(cluster_points_.data() + begin, count), *fitter_);
-      stats.truncated_slices += band_fitter_->truncated_slices() - truncated_before;
+      // The capacity is a proven bound (see configure): failing here is a bug.
+      if (!fit_tasks_.try_push_back(FitTask{begin, count, static_cast<std::uint32_t>(c), {}, 0})) {
+        return fail(ErrorCode::kInternal, "payload segmenter: fit task bound exceeded");
+      }
+    }
+    tasks.run(fit_tasks_.size(), &PayloadSegmenter::fit_task, this);
+    for (const FitTask& t : fit_tasks_) {
+      const std::uint32_t count = t.count;
+      const CylinderFit& fit = t.fit;
+      stats.truncated_slices += t.truncated_slices;
       if (!fit.ok()) {
         ++stats.rejected_candidates;
         stats.rejected_by_fitness += fit.reject == CylinderReject::kFitness ? 1 : 0;
         continue;
       }
       // The capacity is a proven bound (see configure): failing here is a bug.
-      if (!candidates_.try_push_back(CylinderCandidate{fit.cylinder, fit.fitness, count, b,
-                                                       static_cast<std::uint32_t>(c), next_id++})) {
+      if (!candidates_.try_push_back(
+              CylinderCandidate{fit.cylinder, fit.fitness, count, b, t.cluster, next_id++})) {
         return fail(ErrorCode::kInternal, "payload segmenter: candidate bound exceeded");
       }
       ++stats.candidates;
@@ -292,10 +340,20 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
 
   // 7. Nearest-axis assignment of every normalised point, then one cluster per axis.
   const std::span<std::int32_t> axis_of(labels_.data(), m);
-  const AssignmentStats assigned =
-      assign_to_axes(normalised, kept_.span(), seg.assignment_max_distance_m, axis_of);
-  stats.assigned_points = assigned.assigned;
-  stats.unassigned_points = assigned.unassigned;
+  {  // Per point independent: contiguous chunks as tasks, their counts summed.
+    assign_points_ = normalised;
+    assign_labels_ = axis_of;
+    assign_tasks_.clear();
+    const std::size_t chunks = tasks.lanes() == 1 ? 1 : assign_tasks_.capacity();
+    for (std::size_t t = 0; t < chunks; ++t) {
+      (void)assign_tasks_.try_push_back(AssignTask{m * t / chunks, m * (t + 1) / chunks, {}});
+    }
+    tasks.run(assign_tasks_.size(), &PayloadSegmenter::assign_task, this);
+    for (const AssignTask& t : assign_tasks_) {
+      stats.assigned_points += t.stats.assigned;
+      stats.unassigned_points += t.stats.unassigned;
+    }
+  }
   const std::size_t n_axes = kept_.size();
   const std::span<std::uint32_t> ends(offsets_.data(), n_axes);
   std::fill(ends.begin(), ends.end(), 0u);

@@ -16,7 +16,11 @@
 //
 // configure() sizes every buffer (about 56 bytes per point of capacity, plus CSF and DBSCAN);
 // process() allocates nothing for inputs within capacity (error messages aside). Deterministic:
-// the circle fitter is reseeded with rht.seed before every cluster. Not thread-safe.
+// the circle fitter is reseeded with rht.seed before every cluster. Not thread-safe itself, but
+// the band-cylinder fits of a band's clusters and the nearest-axis assignment are independent
+// tasks: process() hands them to a TaskRunner when given one (rt/ runs them on worker threads,
+// one circle fitter and band fitter per lane, sized at configure), and the result is identical
+// to the sequential one whatever the lanes (tested).
 #pragma once
 
 #include <cstddef>
@@ -30,6 +34,7 @@
 #include "core/algo/dbscan.hpp"
 #include "core/base/fixed_vector.hpp"
 #include "core/base/result.hpp"
+#include "core/base/task_runner.hpp"
 #include "core/base/types.hpp"
 #include "core/config.hpp"
 #include "core/segmentation/band_cylinder.hpp"
@@ -76,17 +81,23 @@ class PayloadSegmenter {
  public:
   /// A cylinder slice keeps at most this many points (the first ones; counted when cut).
   static constexpr std::size_t kMaxSlicePoints = 20'000;
+  /// The most lanes configure() accepts, and the assignment's chunks per lane (for balance).
+  static constexpr std::size_t kMaxLanes = 64;
+  static constexpr std::size_t kAssignChunksPerLane = 4;
 
-  /// Sizes everything for payloads of up to `max_points` points (allocates). kInvalidArgument for
-  /// parameters out of their domain (the message names the field).
-  Status configure(const MethodConfig& config, std::size_t max_points);
+  /// Sizes everything for payloads of up to `max_points` points and for runners of up to `lanes`
+  /// lanes (allocates). kInvalidArgument for parameters out of their domain (the message names
+  /// the field).
+  Status configure(const MethodConfig& config, std::size_t max_points, std::size_t lanes = 1);
 
   /// points: the payload in its sensor frame; map_from_sensor: the payload pose (only its roll and
-  /// pitch are used, for gravity alignment). should_stop: polled by CSF (deadline). kCapacity for
-  /// more points than configured or a cloth larger than terrain.max_cloth_cells;
-  /// kInvalidArgument before configure().
+  /// pitch are used, for gravity alignment). should_stop: polled by CSF (deadline). runner: runs
+  /// the independent fits and the assignment (nullptr, or more lanes than configured: in order on
+  /// this thread). kCapacity for more points than configured or a cloth larger than
+  /// terrain.max_cloth_cells; kInvalidArgument before configure().
   Result<SegmentationStats> process(std::span<const Point3f> points, const Pose& map_from_sensor,
-                                    const std::function<bool()>& should_stop = {});
+                                    const std::function<bool()>& should_stop = {},
+                                    TaskRunner* runner = nullptr);
 
   /// The clusters of the last process(), fittest first.
   [[nodiscard]] std::span<const SegmentedCluster> clusters() const { return clusters_.span(); }
@@ -132,6 +143,28 @@ class PayloadSegmenter {
   FixedVector<BandCylinder> kept_;
   FixedVector<float> kept_fitness_;
   FixedVector<SegmentedCluster> clusters_;
+  // Parallel tasks: one fitter pair per lane beyond the first (lane 0 uses fitter_ and
+  // band_fitter_); the band's clusters to fit and their results; the assignment's chunks.
+  struct FitTask {
+    std::uint32_t begin = 0;  ///< in cluster_points_
+    std::uint32_t count = 0;
+    std::uint32_t cluster = 0;  ///< index of the cluster in its band
+    CylinderFit fit{};
+    std::uint64_t truncated_slices = 0;
+  };
+  struct AssignTask {
+    std::size_t begin = 0, end = 0;
+    AssignmentStats stats{};
+  };
+  static void fit_task(void* self, std::size_t task, std::size_t lane);
+  static void assign_task(void* self, std::size_t task, std::size_t lane);
+  std::vector<std::unique_ptr<BandCylinderFitter>> lane_band_fitters_;
+  std::vector<std::unique_ptr<CircleFitter>> lane_fitters_;
+  FixedVector<FitTask> fit_tasks_;
+  FixedVector<AssignTask> assign_tasks_;
+  std::span<const Point3f> assign_points_;
+  std::span<std::int32_t> assign_labels_;
+  std::size_t lanes_ = 1;
   const TerrainGrid* terrain_ = nullptr;
   TerrainGrid empty_terrain_;
 };

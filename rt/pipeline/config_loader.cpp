@@ -464,6 +464,10 @@ const std::vector<Field>& schema() {
     s.push_back(real("scheduler", "recover_below_fraction",
                      SYLVA_AT(runtime.scheduler.recover_below_fraction), 0.0, 1.0,
                      "step back down the ladder when a payload took less than this share"));
+    s.push_back(integer("scheduler", "segmentation_threads",
+                        SYLVA_AT(runtime.scheduler.segmentation_threads), 1, 64,
+                        "threads for a payload's cylinder fits and assignment (1 = the payload "
+                        "worker alone; results identical for any count)"));
     s.push_back(choice<FaultStage>("scheduler", "fault_stage",
                                    SYLVA_AT(runtime.scheduler.fault_stage),
                                    {{"none", FaultStage::kNone},

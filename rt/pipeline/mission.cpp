@@ -104,7 +104,10 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
       !s) {
     return s;
   }
-  if (auto s = segmenter_.configure(m, payload_points); !s) return s;
+  const std::size_t lanes = config.runtime.scheduler.segmentation_threads;
+  segmentation_pool_.reset();
+  if (auto s = segmenter_.configure(m, payload_points, lanes); !s) return s;
+  segmentation_pool_ = std::make_unique<rt::TaskPool>(lanes);
   TreeManagerCapacity capacity;
   capacity.max_trees = m.tree_manager.max_trees;
   capacity.max_clusters = m.tree_manager.max_clusters;
@@ -271,7 +274,7 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
   timing.stamp_ns = stamp_ns;
   timing.points = points.size();
   auto t0 = std::chrono::steady_clock::now();
-  auto segmented = segmenter_.process(points, map_from_sensor);
+  auto segmented = segmenter_.process(points, map_from_sensor, {}, segmentation_pool_.get());
   timing.segmentation_ms = elapsed_ms(t0);
   if (!segmented) {
     ++counters_.payload_errors;

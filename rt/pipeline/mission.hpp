@@ -26,6 +26,7 @@
 #include "drivers/store/tree_store.hpp"
 #include "rt/pipeline/config_loader.hpp"
 #include "rt/pipeline/global_terrain.hpp"
+#include "rt/task_pool.hpp"
 
 namespace sylva {
 
@@ -183,6 +184,8 @@ class Mission {
   PayloadAccumulator accumulator_;
   std::unique_ptr<VoxelSink> voxel_sink_;
   PayloadSegmenter segmenter_;
+  /// Helper threads for the segmenter's independent work (scheduler.segmentation_threads).
+  std::unique_ptr<rt::TaskPool> segmentation_pool_;
   TreeManager tree_manager_;
   GlobalTerrain terrain_;
   std::unique_ptr<CircleFitter> fitter_;

@@ -362,6 +362,68 @@ TEST(PayloadSegmenter, DeterministicAndAllocationFree) {
   }
 }
 
+/// A runner that runs the tasks backwards, each on another lane: any dependence of the result on
+/// task order or lane shows.
+class ReversedRunner final : public TaskRunner {
+ public:
+  [[nodiscard]] std::size_t lanes() const noexcept override { return 3; }
+  void run(std::size_t count, TaskFn fn, void* context) override {
+    for (std::size_t i = count; i-- > 0;) fn(context, i, (count - i) % 3);
+    tasks += count;
+  }
+  std::size_t tasks = 0;
+};
+
+void expect_same_segmentation(const PayloadSegmenter& a, const PayloadSegmenter& b) {
+  ASSERT_EQ(a.clusters().size(), b.clusters().size());
+  for (std::size_t c = 0; c < a.clusters().size(); ++c) {
+    const SegmentedCluster& x = a.clusters()[c];
+    const SegmentedCluster& y = b.clusters()[c];
+    EXPECT_EQ(x.first_point, y.first_point);
+    EXPECT_EQ(x.point_count, y.point_count);
+    EXPECT_EQ(x.axis_point_sensor.x_m, y.axis_point_sensor.x_m);
+    EXPECT_EQ(x.axis_point_sensor.y_m, y.axis_point_sensor.y_m);
+    EXPECT_EQ(x.axis_point_sensor.z_m, y.axis_point_sensor.z_m);
+    EXPECT_EQ(x.radius_m, y.radius_m);
+    EXPECT_EQ(x.fitness, y.fitness);
+  }
+  EXPECT_TRUE(std::equal(a.cluster_point_indices().begin(), a.cluster_point_indices().end(),
+                         b.cluster_point_indices().begin(), b.cluster_point_indices().end()));
+}
+
+TEST(PayloadSegmenter, TasksInAnyOrderAndLaneGiveTheSequentialResult) {
+  const SyntheticPayload& p = scene();
+  PayloadSegmenter sequential;
+  ASSERT_TRUE(sequential.configure(default_config(), p.points_sensor.size()).ok());
+  auto expected = sequential.process(p.points_sensor, p.map_from_sensor);
+  ASSERT_TRUE(expected.ok());
+  ASSERT_GT(sequential.clusters().size(), 5u);
+  PayloadSegmenter lanes;
+  ASSERT_TRUE(lanes.configure(default_config(), p.points_sensor.size(), 3).ok());
+  ReversedRunner runner;
+  std::uint64_t allocations = 0;
+  Result<SegmentationStats> got = fail(ErrorCode::kInternal, "not run");
+  allocations = alloc_guard::count_allocations(
+      [&] { got = lanes.process(p.points_sensor, p.map_from_sensor, {}, &runner); });
+  ASSERT_TRUE(got.ok());
+  EXPECT_GT(runner.tasks, 12u);  // the fits of three bands and the assignment's chunks
+  EXPECT_EQ(allocations, 0u);
+  expect_same_segmentation(lanes, sequential);
+  EXPECT_EQ(got->candidates, expected->candidates);
+  EXPECT_EQ(got->rejected_candidates, expected->rejected_candidates);
+  EXPECT_EQ(got->truncated_slices, expected->truncated_slices);
+  EXPECT_EQ(got->assigned_points, expected->assigned_points);
+  EXPECT_EQ(got->unassigned_points, expected->unassigned_points);
+  // A runner with more lanes than configured is not used (the tasks run in order instead).
+  PayloadSegmenter one_lane;
+  ASSERT_TRUE(one_lane.configure(default_config(), p.points_sensor.size(), 1).ok());
+  ReversedRunner unused;
+  ASSERT_TRUE(one_lane.process(p.points_sensor, p.map_from_sensor, {}, &unused).ok());
+  EXPECT_EQ(unused.tasks, 0u);
+  expect_same_segmentation(one_lane, sequential);
+  EXPECT_FALSE(one_lane.configure(default_config(), 10, 0).ok());
+}
+
 TEST(PayloadSegmenter, LocalTerrainIsTheClothInTheGravityAlignedFrame) {
   const SyntheticPayload& p = scene();
   PayloadSegmenter seg;
