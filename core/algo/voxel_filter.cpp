@@ -26,10 +26,10 @@ Status VoxelFilter::configure(std::size_t capacity_points, double voxel_size_m, 
   entries_.allocate(capacity_points);
   run_begin_.allocate(max_runs);
   const std::size_t leaves = std::bit_ceil(max_runs);
-  head_.allocate(leaves);
-  end_.allocate(leaves);
-  head_key_.allocate(leaves);
-  tree_.allocate(2 * leaves);
+  head_ = std::make_unique<std::size_t[]>(leaves);
+  end_ = std::make_unique<std::size_t[]>(leaves);
+  head_key_ = std::make_unique<std::uint64_t[]>(leaves);
+  tree_ = std::make_unique<std::uint32_t[]>(2 * leaves);
   last_run_unsorted_ = false;
   voxel_size_m_ = voxel_size_m;
   inv_voxel_size_ = 1.0 / voxel_size_m;

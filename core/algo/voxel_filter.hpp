@@ -19,6 +19,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 
 #include "core/base/fixed_vector.hpp"
@@ -89,10 +90,10 @@ class VoxelFilter {
   bool last_run_unsorted_ = false;      ///< max_runs reached: the last run grew unsorted
   // Merge scratch, max_runs rounded up to a power of two: each run's next entry, end and key,
   // and the tournament tree (node n's winner; leaves at [leaves, 2 leaves) are the runs).
-  FixedVector<std::size_t> head_;
-  FixedVector<std::size_t> end_;
-  FixedVector<std::uint64_t> head_key_;
-  FixedVector<std::uint32_t> tree_;
+  std::unique_ptr<std::size_t[]> head_;
+  std::unique_ptr<std::size_t[]> end_;
+  std::unique_ptr<std::uint64_t[]> head_key_;
+  std::unique_ptr<std::uint32_t[]> tree_;
   VoxelStats stats_{};
   double voxel_size_m_ = 0.0;
   double inv_voxel_size_ = 0.0;
