@@ -26,7 +26,7 @@ dev:
 	cmake --preset dev -DSYLVA_WERROR=$(WERROR) >/dev/null
 	cmake --build build/dev -j $(JOBS)
 # TSan runs the concurrency tests only; build just their binaries.
-TSAN_TARGETS ?= test_ring_concurrency test_runtime_concurrency
+TSAN_TARGETS ?= test_ring_concurrency test_runtime_concurrency test_task_pool_concurrency
 tsan:
 	cmake --preset tsan -DSYLVA_WERROR=$(WERROR) >/dev/null
 	cmake --build build/tsan -j $(JOBS) --target $(TSAN_TARGETS)
