@@ -39,7 +39,8 @@ TEST(TaskPool, RunsEveryTaskOnceOnUnsharedLanesWithoutAllocating) {
       Counting c(count, lanes);
       std::uint64_t allocations = 0;
       for (int round = 0; round < 20; ++round) {
-        allocations += alloc_guard::count_allocations([&] { pool.run(count, &Counting::task, &c); });
+        allocations +=
+            alloc_guard::count_allocations([&] { pool.run(count, &Counting::task, &c); });
       }
       EXPECT_EQ(allocations, 0u);
       EXPECT_EQ(c.lane_clashes.load(), 0);
