@@ -25,15 +25,15 @@ double yaw_of(const Pose& p) {
 Pose truth_at(double t_s) {
   constexpr double kTurnStart = 5.0, kTurn = 1.5;
   const double u = std::clamp((t_s - kTurnStart) / kTurn, 0.0, 1.0);
-  const double yaw = 0.5 * std::numbers::pi * (u - std::sin(2 * std::numbers::pi * u) /
-                                                       (2 * std::numbers::pi));
+  const double yaw =
+      0.5 * std::numbers::pi * (u - std::sin(2 * std::numbers::pi * u) / (2 * std::numbers::pi));
   // Position: integrate the unit-speed heading numerically (fine steps).
   double x = 0.0, y = 0.0;
   constexpr double kStep = 1e-3;
   for (double s = 0.0; s < t_s; s += kStep) {
     const double us = std::clamp((s - kTurnStart) / kTurn, 0.0, 1.0);
-    const double ys =
-        0.5 * std::numbers::pi * (us - std::sin(2 * std::numbers::pi * us) / (2 * std::numbers::pi));
+    const double ys = 0.5 * std::numbers::pi *
+                      (us - std::sin(2 * std::numbers::pi * us) / (2 * std::numbers::pi));
     x += kStep * std::cos(ys);
     y += kStep * std::sin(ys);
   }
@@ -70,15 +70,14 @@ TEST(MissionPoses, PosesBetweenKeyframesFollowTheOdometryThroughATurn) {
     const auto view = mission.poses().pose_at(stamp);
     ASSERT_TRUE(view.has_value());
     const auto wrap = [](double a) { return std::remainder(a, 2 * std::numbers::pi); };
-    worst_yaw_deg =
-        std::max(worst_yaw_deg, std::abs(wrap(yaw_of(*view) - yaw_of(truth))) * 180 / std::numbers::pi);
-    worst_m = std::max(worst_m, (to_isometry(*view).translation() -
-                                 to_isometry(truth).translation())
-                                    .norm());
+    worst_yaw_deg = std::max(
+        worst_yaw_deg, std::abs(wrap(yaw_of(*view) - yaw_of(truth))) * 180 / std::numbers::pi);
+    worst_m = std::max(
+        worst_m, (to_isometry(*view).translation() - to_isometry(truth).translation()).norm());
     worst_keyframes_only_deg =
-        std::max(worst_keyframes_only_deg, std::abs(wrap(yaw_of(*keyframes_only.pose_at(stamp)) -
-                                                         yaw_of(truth))) *
-                                               180 / std::numbers::pi);
+        std::max(worst_keyframes_only_deg,
+                 std::abs(wrap(yaw_of(*keyframes_only.pose_at(stamp)) - yaw_of(truth))) * 180 /
+                     std::numbers::pi);
   }
   std::printf("turn: worst yaw error %.2f deg, position %.3f m (keyframes alone: %.1f deg)\n",
               worst_yaw_deg, worst_m, worst_keyframes_only_deg);
