@@ -101,6 +101,17 @@ Status write_truth(const World& world, const std::string& dir, double dtm_cell_m
   }
   {
     std::ofstream out;
+    const std::string path = dir + "/saplings.csv";
+    if (auto st = open_for_writing(out, path); !st) return st;
+    out << "x_m,y_m,z_ground_m,dbh_m,height_m\n";
+    for (const Sapling& s : world.saplings) {
+      out << s.x_m << ',' << s.y_m << ',' << s.z_ground_m << ',' << s.dbh_m << ',' << s.height_m
+          << '\n';
+    }
+    if (!out) return fail(ErrorCode::kIo, path + ": write failed");
+  }
+  {
+    std::ofstream out;
     const std::string path = dir + "/dtm.csv";
     if (auto st = open_for_writing(out, path); !st) return st;
     out << "x_m,y_m,z_m\n";

@@ -44,8 +44,8 @@ std::vector<TreeTruth> tree_truth(const World& world);
 /// The stem curve of every tree every `step_m` from `step_m` up to the last ring below the top.
 std::vector<StemCurvePoint> stem_curve(const World& world, double step_m = 0.5);
 
-/// Writes DIR/trees.csv, DIR/stem_curve.csv and DIR/dtm.csv (0.25 m grid over the plot); creates
-/// DIR if needed.
+/// Writes DIR/trees.csv, DIR/stem_curve.csv, DIR/saplings.csv (the understorey's thin stems, not
+/// inventory trees) and DIR/dtm.csv (0.25 m grid over the plot); creates DIR if needed.
 Status write_truth(const World& world, const std::string& dir, double dtm_cell_m = 0.25);
 
 }  // namespace sylva::sim

@@ -673,6 +673,10 @@ Result<std::unique_ptr<World>> build_world(const Scenario& scenario, const World
       const Eigen::Vector3d dir =
           spherical(rng.uniform(0.0, kTwoPi), kPi / 2 - rng.uniform(0.0, 0.1));
       add_branch(saplings, foot, dir, height, 0.6 * d, 0.0, 4, 6);
+      // add_branch tapers the radius linearly to 20 % at the tip.
+      const double f_bh = std::min(1.0, (kBreastHeightM + 0.1) / height);  // foot 0.1 m down
+      world->saplings.push_back({foot.x(), foot.y(), terrain.height_m(p.x(), p.y()),
+                                 2.0 * 0.6 * d * (1.0 - 0.8 * f_bh), height});
       for (int b = 0; b < 5; ++b) {
         const double t = rng.uniform(0.4, 0.9) * height;
         add_branch(saplings, foot + t * dir,

@@ -88,6 +88,17 @@ struct Tree {
   [[nodiscard]] double stem_surface_distance_m(const Eigen::Vector3d& p) const;
 };
 
+/// One sapling of the understorey: a thin stem below the inventory's caliper limit, not a tree of
+/// the inventory. The truth lists them so that an evaluation can say which false detections stand
+/// on one.
+struct Sapling {
+  double x_m = 0.0;  ///< stem foot
+  double y_m = 0.0;
+  double z_ground_m = 0.0;
+  double dbh_m = 0.0;     ///< mesh diameter 1.3 m above the foot along the stem
+  double height_m = 0.0;  ///< stem length
+};
+
 struct WorldOptions {
   double margin_m = 15.0;
   double terrain_cell_m = 0.25;
@@ -107,6 +118,7 @@ struct World {
   Scenario scenario;
   Terrain terrain;
   std::vector<Tree> trees;
+  std::vector<Sapling> saplings;  ///< inside the plot and its margin
   std::unique_ptr<RayScene> scene;
   std::vector<GeometryLabel> labels;  ///< by geometry id
   WorldOptions options;

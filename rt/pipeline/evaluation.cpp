@@ -179,6 +179,23 @@ Status read_curves(const std::string& path, const std::set<std::uint64_t>& ids, 
   return ok_status();
 }
 
+Status read_saplings(const std::string& path, TreeSet& set) {
+  auto table = read_csv(path);
+  if (!table) return table.error();
+  const CsvTable& t = *table;
+  auto cols = find_columns(t, {"x_m", "y_m"});
+  if (!cols) return cols.error();
+  const std::vector<std::size_t>& c = *cols;
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    PointXY p;
+    SYLVA_TRY_ASSIGN(p.x_m, number(t, r, c[0], false));
+    SYLVA_TRY_ASSIGN(p.y_m, number(t, r, c[1], false));
+    set.saplings.push_back(p);
+  }
+  set.has_saplings = true;
+  return ok_status();
+}
+
 Status read_terrain(const std::string& path, TreeSet& set) {
   auto table = read_csv(path);
   if (!table) return table.error();
@@ -238,6 +255,9 @@ Result<TreeSet> read_truth(const std::string& dir) {
   }
   if (exists(dir + "/stem_curve.csv")) {
     if (Status s = read_curves(dir + "/stem_curve.csv", ids, set); !s) return s.error();
+  }
+  if (exists(dir + "/saplings.csv")) {
+    if (Status s = read_saplings(dir + "/saplings.csv", set); !s) return s.error();
   }
   if (exists(dir + "/dtm.csv")) {
     if (Status s = read_terrain(dir + "/dtm.csv", set); !s) return s.error();
@@ -383,6 +403,7 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
   rep.match_distance_unaligned_m = unaligned_distance;
   rep.options = options;
   rep.true_trees = truth.truth_trees.size();
+  rep.has_saplings = truth.has_saplings;
   rep.detections = result.result_trees.size();
   rep.orphan_curve_rows_truth = truth.orphan_curve_rows;
   rep.orphan_curve_rows_result = result.orphan_curve_rows;
@@ -409,6 +430,12 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
     const long ti = m.truth_of_detection[d];
     if (ti < 0) {
       ++rep.fp;
+      const PointXY& p = det_xy[d];
+      const bool on_sapling =
+          std::any_of(truth.saplings.begin(), truth.saplings.end(), [&](const PointXY& s) {
+            return std::hypot(s.x_m - p.x_m, s.y_m - p.y_m) <= options.sapling_radius_m;
+          });
+      rep.fp_on_sapling += on_sapling ? 1U : 0U;
       continue;
     }
     const TruthTree& tt = truth.truth_trees[static_cast<std::size_t>(ti)];
@@ -567,7 +594,9 @@ std::string to_json(const EvaluationReport& r) {
     << "  \"counts\": {\"true_trees\": " << r.true_trees
     << ", \"true_trees_min_dbh\": " << r.true_trees_eval << ", \"detections\": " << r.detections
     << ", \"reconstructed\": " << r.reconstructed << ", \"tp\": " << r.tp << ", \"fn\": " << r.fn
-    << ", \"fp\": " << r.fp << ", \"matched_small\": " << r.matched_small << "},\n"
+    << ", \"fp\": " << r.fp << ", \"matched_small\": " << r.matched_small
+    << ", \"fp_on_sapling\": " << (r.has_saplings ? std::to_string(r.fp_on_sapling) : "null")
+    << "},\n"
     << "  \"recall\": " << jnum(r.recall) << ",\n"
     << "  \"precision\": " << jnum(r.precision) << ",\n"
     << "  \"match_distance_m\": " << jstats(r.match_distance_m) << ",\n"
@@ -650,6 +679,11 @@ std::string to_markdown(const EvaluationReport& r) {
     << "| " << r.true_trees << " | " << r.true_trees_eval << " | " << r.detections << " | "
     << r.reconstructed << " | " << r.tp << " | " << r.fn << " | " << r.fp << " | "
     << r.matched_small << " | " << fnum(r.recall, 3) << " | " << fnum(r.precision, 3) << " |\n\n"
+    << (r.has_saplings
+            ? "False detections within " + fnum(r.options.sapling_radius_m, 2) +
+                  " m of a sapling of the understorey (truth saplings.csv): " +
+                  std::to_string(r.fp_on_sapling) + " of " + std::to_string(r.fp) + ".\n\n"
+            : std::string())
     << (r.outside_plot > 0
             ? "Detections outside the plot (the truth terrain's extent), not counted: " +
                   std::to_string(r.outside_plot) + ".\n\n"
@@ -730,7 +764,9 @@ std::string to_table(const EvaluationReport& r) {
     << (r.outside_plot > 0 ? ", " + std::to_string(r.outside_plot) + " outside the plot" : "")
     << "\n"
     << "TP / FN / FP           " << r.tp << " / " << r.fn << " / " << r.fp
-    << " (matched to small: " << r.matched_small << ")\n"
+    << " (matched to small: " << r.matched_small
+    << (r.has_saplings ? "; FP on a sapling: " + std::to_string(r.fp_on_sapling) : std::string())
+    << ")\n"
     << "recall / precision     " << fnum(r.recall, 3) << " / " << fnum(r.precision, 3) << "\n"
     << "DBH RMSE / bias / std  " << cm(r.dbh.abs_m.rmse) << " / " << cm(r.dbh.abs_m.bias) << " / "
     << cm(r.dbh.abs_m.std) << " cm (n = " << r.dbh.abs_m.n << ")\n"

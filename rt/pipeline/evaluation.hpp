@@ -41,15 +41,18 @@ struct TreeSet {
   std::vector<TruthTree> truth_trees;                        // truth folders only
   std::vector<ResultTree> result_trees;                      // result folders only
   std::map<std::uint64_t, std::vector<CurveSample>> curves;  ///< per tree_id, sorted by h_m
-  std::vector<GridNode> terrain;                             ///< dtm.csv or terrain.csv
-  std::vector<std::size_t> terrain_lines;                    ///< the line of each terrain node
+  std::vector<PointXY> saplings;  ///< truth saplings.csv: understorey stems, not inventory trees
+  std::vector<GridNode> terrain;  ///< dtm.csv or terrain.csv
+  std::vector<std::size_t> terrain_lines;  ///< the line of each terrain node
   bool has_curves = false;
   bool has_terrain = false;
+  bool has_saplings = false;
   std::size_t orphan_curve_rows = 0;  ///< stem-curve rows whose tree_id is not in trees.csv
   std::string terrain_path;
 };
 
-/// Reads DIR/trees.csv (required), DIR/stem_curve.csv and DIR/dtm.csv (optional) of the truth.
+/// Reads DIR/trees.csv (required), DIR/stem_curve.csv, DIR/saplings.csv and DIR/dtm.csv
+/// (optional) of the truth.
 /// kIo when a file exists but cannot be read or trees.csv is absent; kParse for bad content.
 Result<TreeSet> read_truth(const std::string& dir);
 /// Reads OUT/trees.csv (required), OUT/stem_curve.csv and OUT/terrain.csv (optional).
@@ -67,6 +70,8 @@ struct EvaluationOptions {
   /// which is the plot the truth lists every tree of. The world beyond it has understorey but no
   /// listed trees, so a detection there is neither right nor wrong (counted apart).
   bool restrict_to_plot = true;
+  /// A false detection this close (XY) to a sapling of the truth is counted as standing on it.
+  double sapling_radius_m = 0.3;
 };
 
 /// Error statistics in metres and relative to the truth (percent).
@@ -93,6 +98,8 @@ struct EvaluationReport {
   std::size_t fn = 0;             ///< true trees >= min_dbh_m without a match
   std::size_t fp = 0;             ///< detections matched to no true tree
   std::size_t matched_small = 0;  ///< detections matched to a true tree below min_dbh_m
+  bool has_saplings = false;      ///< the truth lists the understorey's saplings
+  std::size_t fp_on_sapling = 0;  ///< of fp: within sapling_radius_m of a sapling
   double recall = 0.0;
   double precision = 0.0;
   ErrorStats match_distance_m;   ///< XY distance of every matched pair (after the alignment)

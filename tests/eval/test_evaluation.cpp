@@ -213,6 +213,21 @@ TEST_F(EvaluationTest, ExtraDetectionLowersPrecision) {
   EXPECT_NEAR(r.precision, 4.0 / 5.0, 1e-12);
 }
 
+TEST_F(EvaluationTest, FalseDetectionsOnSaplingsAreCountedApart) {
+  // Two false detections: one 0.2 m from a sapling of the truth, one 2 m from any.
+  write(root_ / "truth/saplings.csv",
+        "x_m,y_m,z_ground_m,dbh_m,height_m\n30.2,30,100,0.03,4\n-20,-20,100,0.02,3\n");
+  write_result({.extra_rows = "997,30,30,100,0.12,5,3,0,0.1,1,1,90,2,1,0.5\n"
+                              "996,-18,-20,100,0.11,5,3,0,0.1,1,1,90,2,1,0.5\n"});
+  const EvaluationReport r = run();
+  EXPECT_TRUE(r.has_saplings);
+  EXPECT_EQ(r.fp, 2U);
+  EXPECT_EQ(r.fp_on_sapling, 1U);
+  EXPECT_NEAR(r.precision, 4.0 / 6.0, 1e-12);  // still false detections
+  EXPECT_NE(to_json(r).find("\"fp_on_sapling\": 1"), std::string::npos);
+  EXPECT_NE(to_markdown(r).find("of a sapling of the understorey"), std::string::npos);
+}
+
 TEST_F(EvaluationTest, TwoDetectionsNearOneTreeOnlyOneMatched) {
   // A second detection 0.4 m from tree 1 with a wrong DBH: it must be the false positive.
   write_result({.extra_rows = "998,0.4,0,100,0.9,10,5,0,0.1,1,1,90,2,0,0.5\n"});
@@ -290,7 +305,9 @@ TEST_F(EvaluationTest, OptionalFilesMayBeAbsent) {
   const EvaluationReport r = run();
   EXPECT_FALSE(r.has_curves);
   EXPECT_FALSE(r.has_terrain);
+  EXPECT_FALSE(r.has_saplings);  // the fixture's truth has no saplings.csv
   EXPECT_NE(to_json(r).find("\"stem_curve\": null"), std::string::npos);
+  EXPECT_NE(to_json(r).find("\"fp_on_sapling\": null"), std::string::npos);
 }
 
 // Malformed input: the error names the file, the line and the column.

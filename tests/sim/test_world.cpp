@@ -195,6 +195,15 @@ TEST(Truth, FilesHaveTheColumnsAndRows) {
   EXPECT_EQ(header, "tree_id,species,x_m,y_m,z_ground_m,dbh_m,height_m,lean_deg,crown_base_m");
   EXPECT_GT(lines(dir + "/stem_curve.csv", header), 6u * 10u);
   EXPECT_EQ(header, "tree_id,h_m,x_m,y_m,diameter_m");
+  // Every sapling of the understorey, thinner than the inventory's trees (1.2 to 6 cm at the foot).
+  EXPECT_EQ(lines(dir + "/saplings.csv", header), (*world)->stats.saplings);
+  EXPECT_EQ(header, "x_m,y_m,z_ground_m,dbh_m,height_m");
+  ASSERT_EQ((*world)->saplings.size(), (*world)->stats.saplings);
+  for (const Sapling& s : (*world)->saplings) {
+    EXPECT_GT(s.dbh_m, 0.0);
+    EXPECT_LT(s.dbh_m, 0.06);
+    EXPECT_GT(s.height_m, 1.3);
+  }
   EXPECT_EQ(lines(dir + "/dtm.csv", header), 81u * 81u);
   EXPECT_EQ(header, "x_m,y_m,z_m");
   std::filesystem::remove_all(dir);
