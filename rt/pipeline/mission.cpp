@@ -442,10 +442,12 @@ Status Mission::resume(const store::StoreContents& contents, StampNs resume_afte
 
 bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
                          const ReconstructionConfig& config) {
-  double estimate_m = 2.0 * tree.mean_radius_m;
-  if (result != nullptr && result->reconstructed && result->traits.has_dbh) {
-    estimate_m = std::max(estimate_m, result->traits.dbh_m);
-  }
+  // The caliper reads the measured DBH. The segmentation radius (one payload's two-circle
+  // cylinder, at least segmentation.min_radius_m) is the estimate only of a tree without one: a
+  // sapling's few centimetres read as a 10 to 15 cm cylinder there, so it must not overrule the
+  // stem's own breast-height circle.
+  const bool measured = result != nullptr && result->reconstructed && result->traits.has_dbh;
+  const double estimate_m = measured ? result->traits.dbh_m : 2.0 * tree.mean_radius_m;
   return estimate_m >= config.min_listed_dbh_m;
 }
 

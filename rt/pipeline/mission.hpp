@@ -38,8 +38,8 @@ struct TreeResult {
   double coverage_deg = 0.0;
 };
 
-/// The tree list's caliper limit: whether a tree is listed. Its DBH estimate (the larger of the
-/// reconstructed DBH, when `result` has one, and twice its mean segmentation radius) must reach
+/// The tree list's caliper limit: whether a tree is listed. Its DBH estimate (the reconstructed
+/// DBH when `result` has one, else twice its mean segmentation radius) must reach
 /// reconstruction.min_listed_dbh_m. The one place of the rule (the mission, the exports and
 /// `sylva process`'s summary all ask it).
 [[nodiscard]] bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
