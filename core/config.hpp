@@ -111,6 +111,10 @@ struct ReconstructionConfig {
   /// axis_tolerance_fraction of their radius) are dropped: tracking that followed a branch.
   double axis_tolerance_min_m = 0.06;
   double axis_tolerance_fraction = 0.4;
+  /// A cluster's circle in a slice stands only when the cluster's points there span at least
+  /// this share of the circle's diameter (an opaque stem shows the sensor its whole width; a
+  /// circle much wider than its points is an extrapolation). 0 = off (the paper has no such test).
+  double min_silhouette_fraction = 0.6;
 };
 
 /// Sec. III-D, the Tree Manager.

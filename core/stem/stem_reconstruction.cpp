@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 
@@ -31,6 +32,10 @@ constexpr double kScoreBandFraction = 0.1;
 constexpr std::size_t kMinCirclesForAxis = 4;
 /// Slack of the gate around the window (noise, bark), at least kMinBand_m.
 constexpr double kGateSlackFraction = 0.1;
+/// The silhouette test's directions over 180 degrees, and the share of points it ignores at each
+/// end of an extent.
+constexpr int kSilhouetteDirections = 8;
+constexpr double kSilhouetteTrimFraction = 0.05;
 
 double distance_to(const Point2f& p, const Circle& c) {
   return std::hypot(static_cast<double>(p.x_m) - c.cx_m, static_cast<double>(p.y_m) - c.cy_m);
@@ -104,6 +109,7 @@ StemReconstructor::StemReconstructor(const ReconstructionConfig& config,
       capacity_(capacity),
       slice_points_(capacity.max_slice_points),
       inliers_(capacity.max_slice_points),
+      projections_(capacity.max_slice_points),
       cluster_slices_(capacity.max_clusters),
       fits_(capacity.max_slices),
       circles_(capacity.max_slices + 1),  // + the breast-height slice
@@ -142,6 +148,29 @@ void StemReconstructor::collect_slice(std::span<const std::span<const Point3f>> 
   }
 }
 
+bool StemReconstructor::wide_enough(std::span<const Point2f> points, const Circle& circle) {
+  if (!(config_.min_silhouette_fraction > 0.0) || points.size() < 2) return true;
+  // The widest extent of the points over kSilhouetteDirections directions (within cos(pi/16) of
+  // the true width), each trimmed by kSilhouetteTrimFraction at both ends (a stray twig point).
+  const std::size_t n = points.size();
+  const auto lo = static_cast<std::size_t>(kSilhouetteTrimFraction * static_cast<double>(n - 1));
+  const std::size_t hi = n - 1 - lo;
+  double widest = 0.0;
+  for (int k = 0; k < kSilhouetteDirections; ++k) {
+    const double angle = std::numbers::pi * k / kSilhouetteDirections;
+    const auto ca = static_cast<float>(std::cos(angle));
+    const auto sa = static_cast<float>(std::sin(angle));
+    projections_.clear();
+    for (const Point2f& p : points) (void)projections_.try_push_back(ca * p.x_m + sa * p.y_m);
+    float* b = projections_.data();
+    std::nth_element(b, b + lo, b + n);
+    const float low = b[lo];
+    std::nth_element(b + lo, b + hi, b + n);  // everything before lo is <= low already
+    widest = std::max(widest, static_cast<double>(b[hi] - low));
+  }
+  return widest >= config_.min_silhouette_fraction * 2.0 * circle.r_m;
+}
+
 StemReconstructor::SliceFit StemReconstructor::fit_slice(const CircleWindow& window,
                                                          CircleFitter& fitter) {
   // Per cluster: the configured robust fitter.
@@ -152,6 +181,7 @@ StemReconstructor::SliceFit StemReconstructor::fit_slice(const CircleWindow& win
     const std::span<const Point2f> points(slice_points_.data() + slice.begin, count);
     const CircleFitResult result = fitter.fit(points, window, min_radius_m_, max_radius_m_);
     if (!result.found) continue;
+    if (!wide_enough(points, result.circle)) continue;
     slice.found = true;
     slice.circle = result.circle;
     const double w = static_cast<double>(count);

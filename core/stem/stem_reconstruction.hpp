@@ -115,6 +115,8 @@ class StemReconstructor {
   void collect_slice(std::span<const std::span<const Point3f>> clusters, double z_centre_m,
                      const CircleWindow& window);
   SliceFit fit_slice(const CircleWindow& window, CircleFitter& fitter);
+  /// Whether `points` span reconstruction.min_silhouette_fraction of `circle`'s diameter.
+  bool wide_enough(std::span<const Point2f> points, const Circle& circle);
   SliceFit trimmed_bullock(const Circle& initial);
   /// Fits a slice centred at z_m inside the window of the stack's circle there and puts it into
   /// circles_ (replacing a regular slice that overlaps it). False when no circle fits.
@@ -130,6 +132,7 @@ class StemReconstructor {
 
   FixedVector<Point2f> slice_points_;
   FixedVector<Point2f> inliers_;
+  FixedVector<float> projections_;  ///< silhouette test scratch
   FixedVector<ClusterSlice> cluster_slices_;
   FixedVector<SliceFit> fits_;       // per slice index
   FixedVector<StemCircle> circles_;  // accepted, in slice order

@@ -425,6 +425,10 @@ const std::vector<Field>& schema() {
     s.push_back(real("reconstruction", "axis_tolerance_fraction",
                      SYLVA_AT(method.reconstruction.axis_tolerance_fraction), 0.0, 10.0,
                      "... or this share of their radius when larger"));
+    s.push_back(real("reconstruction", "min_silhouette_fraction",
+                     SYLVA_AT(method.reconstruction.min_silhouette_fraction), 0.0, 1.0,
+                     "a cluster's slice circle needs points across this share of its diameter "
+                     "(paper: 0, no such test)"));
     // [tree_manager] Sec. III-D
     s.push_back(real("tree_manager", "association_radius_m",
                      SYLVA_AT(method.tree_manager.association_radius_m), 0.01, 10.0,

@@ -259,6 +259,74 @@ TEST(StemReconstruction, MisregisteredClustersAreAlignedOnTheirCentres) {
   }
 }
 
+/// A fitter that answers one fixed circle, whatever the points: it stands for a robust fitter
+/// that extrapolated a circle from a blob.
+class FixedCircleFitter final : public CircleFitter {
+ public:
+  explicit FixedCircleFitter(Circle circle) : circle_(circle) {}
+  CircleFitResult fit(std::span<const Point2f> points, const CircleWindow&, double,
+                      double) override {
+    return {true, circle_, static_cast<std::uint32_t>(points.size())};
+  }
+  void reseed(std::uint64_t) override {}
+
+ private:
+  Circle circle_;
+};
+
+/// A vertical stem of radius `r_m` at (3, -2) seen over `coverage` of its circumference, or, for
+/// r_m = 0, a sapling-like blob 4 cm across; 2 mm noise, from z = 0.5 to 6.5.
+std::vector<Point3f> vertical_stem(double r_m, double coverage) {
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.002);
+  std::vector<Point3f> points;
+  for (int i = 0; i < 20000; ++i) {
+    const double a = 2.0 * std::numbers::pi * coverage * u(rng);
+    const double rho = r_m > 0.0 ? r_m + noise(rng) : 0.02 * std::sqrt(u(rng));
+    points.push_back({static_cast<float>(3.0 + rho * std::cos(a)),
+                      static_cast<float>(-2.0 + rho * std::sin(a)),
+                      static_cast<float>(0.5 + 6.0 * u(rng))});
+  }
+  return points;
+}
+
+TEST(StemReconstruction, ACircleMuchWiderThanItsPointsIsNotTrusted) {
+  // A 4 cm blob (a sapling) given a 15 cm circle by the fitter, its points on one side of it.
+  const std::vector<Point3f> blob = vertical_stem(0.0, 1.0);
+  const std::span<const Point3f> cluster(blob);
+  FixedCircleFitter wide({3.06, -2.0, 0.075});
+  ReconstructionConfig off;
+  off.min_silhouette_fraction = 0.0;
+  StemReconstructor without_test(off, {}, capacity_for(blob.size()));
+  const Status accepted = without_test.reconstruct(std::span(&cluster, 1), {nullptr, 0.5}, wide);
+  ASSERT_TRUE(accepted.ok()) << accepted.error().describe();
+  ASSERT_TRUE(without_test.traits().has_dbh);
+  EXPECT_GT(without_test.traits().dbh_m, 0.10);  // what the blob read before the test
+  ReconstructionConfig on;                       // the default, 0.6
+  ASSERT_GT(on.min_silhouette_fraction, 0.0);
+  StemReconstructor with_test(on, {}, capacity_for(blob.size()));
+  const Status rejected = with_test.reconstruct(std::span(&cluster, 1), {nullptr, 0.5}, wide);
+  EXPECT_FALSE(rejected.ok() && with_test.traits().has_dbh);
+}
+
+TEST(StemReconstruction, AStemSeenFromOneSideShowsItsWholeWidth) {
+  // Half of a 20 cm stem (one payload's view): its points span the diameter, the circle stands.
+  const std::vector<Point3f> half = vertical_stem(0.10, 0.5);
+  const std::span<const Point3f> cluster(half);
+  FixedCircleFitter exact({3.0, -2.0, 0.10});
+  StemReconstructor reconstructor({}, {}, capacity_for(half.size()));
+  const Status status = reconstructor.reconstruct(std::span(&cluster, 1), {nullptr, 0.5}, exact);
+  ASSERT_TRUE(status.ok()) << status.error().describe();
+  ASSERT_TRUE(reconstructor.traits().has_dbh);
+  EXPECT_NEAR(reconstructor.traits().dbh_m, 0.20, 0.005);
+  // A quarter of it spans 0.71 of the diameter: still above 0.6.
+  const std::vector<Point3f> quarter = vertical_stem(0.10, 0.25);
+  const std::span<const Point3f> q(quarter);
+  ASSERT_TRUE(reconstructor.reconstruct(std::span(&q, 1), {nullptr, 0.5}, exact).ok());
+  EXPECT_TRUE(reconstructor.traits().has_dbh);
+}
+
 TEST(StemReconstruction, ReportsErrors) {
   StemReconstructor reconstructor({}, {}, capacity_for(100));
   BullockFitter fitter;
