@@ -115,6 +115,11 @@ struct ReconstructionConfig {
   /// this share of the circle's diameter (an opaque stem shows the sensor its whole width; a
   /// circle much wider than its points is an extrapolation). 0 = off (the paper has no such test).
   double min_silhouette_fraction = 0.6;
+  /// Slice tracking follows the stem's lean: each window is centred on the last circle moved
+  /// along the axis of the circles below, and each slice's points are taken perpendicular to that
+  /// axis. Slopes are clamped to this lean. 0 = off: windows around the last circle, horizontal
+  /// slices (the paper).
+  double max_lean_deg = 20.0;
 };
 
 /// Sec. III-D, the Tree Manager.

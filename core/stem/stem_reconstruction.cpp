@@ -3,6 +3,7 @@
 #include "core/stem/stem_reconstruction.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -37,8 +38,86 @@ constexpr double kGateSlackFraction = 0.1;
 constexpr int kSilhouetteDirections = 8;
 constexpr double kSilhouetteTrimFraction = 0.05;
 
+/// Fitted slices nearest to the one being fitted that give the axis slope.
+constexpr std::size_t kAxisCircles = 4;
+/// An initial candidate is the anchor's stem when its radius is within this factor of it.
+constexpr double kSameStemRadiusRatio = 1.5;
+
 double distance_to(const Point2f& p, const Circle& c) {
   return std::hypot(static_cast<double>(p.x_m) - c.cx_m, static_cast<double>(p.y_m) - c.cy_m);
+}
+
+/// The least-squares slope of the axis through `circles` (x and y against z), its magnitude
+/// clamped to `max_tan`; nullopt with fewer than two distinct heights.
+std::optional<StemAxisSlope> least_squares_slope(std::span<const StemCircle> circles,
+                                                 double max_tan) {
+  if (circles.size() < 2) return std::nullopt;
+  double zm = 0.0, xm = 0.0, ym = 0.0;
+  for (const StemCircle& c : circles) {
+    zm += c.z_m;
+    xm += c.x_m;
+    ym += c.y_m;
+  }
+  const auto n = static_cast<double>(circles.size());
+  zm /= n;
+  xm /= n;
+  ym /= n;
+  double szz = 0.0, szx = 0.0, szy = 0.0;
+  for (const StemCircle& c : circles) {
+    szz += (c.z_m - zm) * (c.z_m - zm);
+    szx += (c.z_m - zm) * (c.x_m - xm);
+    szy += (c.z_m - zm) * (c.y_m - ym);
+  }
+  if (!(szz > 1e-6)) return std::nullopt;
+  StemAxisSlope slope{szx / szz, szy / szz};
+  const double magnitude = std::hypot(slope.tx, slope.ty);
+  if (magnitude > max_tan) {
+    const double f = magnitude > 0.0 ? max_tan / magnitude : 0.0;
+    slope.tx *= f;
+    slope.ty *= f;
+  }
+  return slope;
+}
+
+/// `c` moved along the axis slope by dz_m of height.
+Circle along_axis(const Circle& c, StemAxisSlope slope, double dz_m) {
+  return {c.cx_m + slope.tx * dz_m, c.cy_m + slope.ty * dz_m, c.r_m};
+}
+
+/// The frame of the slice at height z_m through the axis point (ox, oy) with slope `slope`.
+StemSliceFrame slice_frame(double z_m, double ox_m, double oy_m, StemAxisSlope slope) {
+  StemSliceFrame f;
+  f.z_m = z_m;
+  f.ox_m = ox_m;
+  f.oy_m = oy_m;
+  f.slope = slope;
+  const double t = std::hypot(slope.tx, slope.ty);
+  if (t > 0.0) {
+    f.ux = slope.tx / t;
+    f.uy = slope.ty / t;
+    f.squeeze = 1.0 / std::sqrt(1.0 + t * t);
+  }
+  return f;
+}
+
+Point2f to_slice(const StemSliceFrame& f, const Point3f& p) {
+  const double dz = static_cast<double>(p.z_m) - f.z_m;
+  double dx = static_cast<double>(p.x_m) - f.ox_m - dz * f.slope.tx;
+  double dy = static_cast<double>(p.y_m) - f.oy_m - dz * f.slope.ty;
+  const double along = (1.0 - f.squeeze) * (dx * f.ux + dy * f.uy);
+  dx -= along * f.ux;
+  dy -= along * f.uy;
+  return {static_cast<float>(f.ox_m + dx), static_cast<float>(f.oy_m + dy)};
+}
+
+/// A circle of the slice's plane with its centre back in the map frame (its radius is the
+/// stem's, perpendicular to the axis).
+Circle to_map(const StemSliceFrame& f, const Circle& c) {
+  double dx = c.cx_m - f.ox_m, dy = c.cy_m - f.oy_m;
+  const double along = (1.0 / f.squeeze - 1.0) * (dx * f.ux + dy * f.uy);
+  dx += along * f.ux;
+  dy += along * f.uy;
+  return {f.ox_m + dx, f.oy_m + dy, c.r_m};
 }
 
 /// The window for slice steps `steps` away from the circle `previous` (upward when going_up).
@@ -105,6 +184,8 @@ StemReconstructor::StemReconstructor(const ReconstructionConfig& config,
                                      const StemCapacity& capacity)
     : config_(config),
       min_radius_m_(segmentation.min_radius_m),
+      max_lean_tan_(
+          std::tan(std::clamp(config.max_lean_deg, 0.0, 89.0) * std::numbers::pi / 180.0)),
       max_radius_m_(segmentation.max_radius_m),
       capacity_(capacity),
       slice_points_(capacity.max_slice_points),
@@ -118,7 +199,8 @@ StemReconstructor::StemReconstructor(const ReconstructionConfig& config,
       canopy_(capacity.max_canopy_points) {}
 
 void StemReconstructor::collect_slice(std::span<const std::span<const Point3f>> clusters,
-                                      double z_centre_m, const CircleWindow& window) {
+                                      const StemSliceFrame& frame, const CircleWindow& window) {
+  const double z_centre_m = frame.z_m;
   slice_points_.clear();
   cluster_slices_.clear();
   const double half = 0.5 * config_.slice_thickness_m;
@@ -136,7 +218,7 @@ void StemReconstructor::collect_slice(std::span<const std::span<const Point3f>> 
     slice.begin = static_cast<std::uint32_t>(slice_points_.size());
     for (const Point3f& p : cluster) {
       if (!(std::abs(static_cast<double>(p.z_m) - z_centre_m) <= half)) continue;  // NaN too
-      const Point2f q{p.x_m, p.y_m};
+      const Point2f q = to_slice(frame, p);
       if (window.active) {
         const double d = distance_to(q, window.previous);
         if (d < inner_m || d > outer_m) continue;
@@ -171,7 +253,8 @@ bool StemReconstructor::wide_enough(std::span<const Point2f> points, const Circl
   return widest >= config_.min_silhouette_fraction * 2.0 * circle.r_m;
 }
 
-StemReconstructor::SliceFit StemReconstructor::fit_slice(const CircleWindow& window,
+StemReconstructor::SliceFit StemReconstructor::fit_slice(const StemSliceFrame& frame,
+                                                         const CircleWindow& window,
                                                          CircleFitter& fitter) {
   // Per cluster: the configured robust fitter.
   double weight_sum = 0.0, cx = 0.0, cy = 0.0, r = 0.0;
@@ -227,7 +310,43 @@ StemReconstructor::SliceFit StemReconstructor::fit_slice(const CircleWindow& win
     fit.found = false;
   }
   fit.from_previous = fit.found && from_previous;
+  fit.circle = to_map(frame, fit.circle);
+  fit.z_m = frame.z_m;
   return fit;
+}
+
+std::optional<StemAxisSlope> StemReconstructor::slope_near(std::size_t k, bool below) const {
+  std::array<StemCircle, kAxisCircles> near{};
+  std::size_t n = 0;
+  if (below) {
+    for (std::size_t i = k; i-- > 0 && n < kAxisCircles;) {
+      if (fits_[i].found) near[n++] = {fits_[i].circle.cx_m, fits_[i].circle.cy_m, fits_[i].z_m, 0};
+    }
+  } else {
+    for (std::size_t i = k + 1; i < fits_.size() && n < kAxisCircles; ++i) {
+      if (fits_[i].found) near[n++] = {fits_[i].circle.cx_m, fits_[i].circle.cy_m, fits_[i].z_m, 0};
+    }
+  }
+  return least_squares_slope(std::span<const StemCircle>(near.data(), n), max_lean_tan_);
+}
+
+std::optional<StemAxisSlope> StemReconstructor::initial_slope(std::size_t anchor,
+                                                              std::size_t highest_tried) const {
+  // A candidate is the anchor's stem when its centre lies within the steepest admissible lean
+  // (plus one window step) and its radius within a third of the anchor's.
+  const Circle& a = fits_[anchor].circle;
+  std::array<StemCircle, kInitialCandidates + kAxisCircles> same{};
+  std::size_t n = 0;
+  for (std::size_t i = 0; i <= highest_tried && i < fits_.size() && n < same.size(); ++i) {
+    if (!fits_[i].found) continue;
+    const Circle& c = fits_[i].circle;
+    const double reach =
+        max_lean_tan_ * std::abs(fits_[i].z_m - fits_[anchor].z_m) + config_.max_centre_step_m;
+    if (std::hypot(c.cx_m - a.cx_m, c.cy_m - a.cy_m) > reach) continue;
+    if (c.r_m < a.r_m / kSameStemRadiusRatio || c.r_m > a.r_m * kSameStemRadiusRatio) continue;
+    same[n++] = {c.cx_m, c.cy_m, fits_[i].z_m, c.r_m};
+  }
+  return least_squares_slope(std::span<const StemCircle>(same.data(), n), max_lean_tan_);
 }
 
 StemReconstructor::SliceFit StemReconstructor::trimmed_bullock(const Circle& initial) {
@@ -348,8 +467,26 @@ bool StemReconstructor::fit_breast_height_slice(std::span<const std::span<const 
   // Up or down from the nearest circle: either direction's radius change is admissible.
   window.radius_low = std::pow(config_.radius_window_low, steps);
   window.radius_high = 1.0 / window.radius_low;
-  collect_slice(clusters, z_m, window);
-  const SliceFit fit = fit_slice(window, fitter);
+  // The axis slope of the stack's circles nearest to breast height.
+  std::array<StemCircle, kAxisCircles> near{};
+  std::size_t n = 0;
+  for (const StemCircle& c : circles_) {
+    if (n < near.size()) {
+      near[n++] = c;
+      continue;
+    }
+    auto* farthest =
+        std::max_element(near.begin(), near.end(), [z_m](const auto& a, const auto& b) {
+          return std::abs(a.z_m - z_m) < std::abs(b.z_m - z_m);
+        });
+    if (std::abs(c.z_m - z_m) < std::abs(farthest->z_m - z_m)) *farthest = c;
+  }
+  const StemAxisSlope slope =
+      least_squares_slope(std::span<const StemCircle>(near.data(), n), max_lean_tan_)
+          .value_or(StemAxisSlope{});
+  const StemSliceFrame frame = slice_frame(z_m, guide->x_m, guide->y_m, slope);
+  collect_slice(clusters, frame, window);
+  const SliceFit fit = fit_slice(frame, window, fitter);
   if (!fit.found) return false;
   // The regular slice that overlaps breast height gives way to it (one circle per height).
   const double half = 0.5 * config_.slice_thickness_m;
@@ -451,8 +588,10 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     initial_window.radius_high = config_.prior_radius_high;
   }
   for (; k < slice_count && candidates < kInitialCandidates; ++k) {
-    collect_slice(clusters, slice_z(k), initial_window);
-    fits_[k] = fit_slice(initial_window, fitter);
+    // No slope is known yet: the initial slices are horizontal.
+    const StemSliceFrame frame = slice_frame(slice_z(k), 0.0, 0.0, StemAxisSlope{});
+    collect_slice(clusters, frame, initial_window);
+    fits_[k] = fit_slice(frame, initial_window, fitter);
     highest_tried = k;
     if (!fits_[k].found) {
       if (++misses >= static_cast<std::uint32_t>(config_.max_slice_failures)) break;
@@ -466,6 +605,8 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     traits_.slices_attempted = static_cast<std::uint32_t>(highest_tried + 1);
     return fail(ErrorCode::kNotFound, "stem: no circle in the lowest slices");
   }
+  // The candidates that agree with the anchor give the first estimate of the stem's lean.
+  const std::optional<StemAxisSlope> first_slope = initial_slope(anchor, highest_tried);
   for (std::size_t i = 0; i < slice_count; ++i) {
     if (i != anchor) fits_[i] = SliceFit{};
   }
@@ -473,11 +614,21 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   // Upward from the anchor, each slice inside the window of the last accepted one.
   std::size_t last = anchor;
   std::uint32_t failures = 0;
+  // The window follows the axis: its centre is the last circle moved along the slope of the
+  // circles below (a leaning stem steps farther per slice than max_centre_step_m).
   for (k = anchor + 1; k < slice_count; ++k) {
-    const CircleWindow window =
-        window_from(fits_[last].circle, static_cast<std::uint32_t>(k - last), true, config_);
-    collect_slice(clusters, slice_z(k), window);
-    fits_[k] = fit_slice(window, fitter);
+    const double dz = slice_z(k) - slice_z(last);
+    std::optional<StemAxisSlope> known = slope_near(k, true);
+    if (!known) known = first_slope;
+    const StemAxisSlope slope = known.value_or(StemAxisSlope{});
+    const Circle predicted = along_axis(fits_[last].circle, slope, dz);
+    CircleWindow window =
+        window_from(predicted, static_cast<std::uint32_t>(k - last), true, config_);
+    // Nothing tells the lean yet (one circle): the window reaches the steepest admissible one.
+    if (!known) window.max_centre_step_m += max_lean_tan_ * std::abs(dz);
+    const StemSliceFrame frame = slice_frame(slice_z(k), predicted.cx_m, predicted.cy_m, slope);
+    collect_slice(clusters, frame, window);
+    fits_[k] = fit_slice(frame, window, fitter);
     highest_tried = std::max(highest_tried, k);
     if (fits_[k].found) {
       last = k;
@@ -489,10 +640,17 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   // Downward from the anchor to the first slice.
   last = anchor;
   for (std::size_t below = anchor; below-- > 0;) {
-    const CircleWindow window =
-        window_from(fits_[last].circle, static_cast<std::uint32_t>(last - below), false, config_);
-    collect_slice(clusters, slice_z(below), window);
-    fits_[below] = fit_slice(window, fitter);
+    const double dz = slice_z(below) - slice_z(last);
+    std::optional<StemAxisSlope> known = slope_near(below, false);
+    if (!known) known = first_slope;
+    const StemAxisSlope slope = known.value_or(StemAxisSlope{});
+    const Circle predicted = along_axis(fits_[last].circle, slope, dz);
+    CircleWindow window =
+        window_from(predicted, static_cast<std::uint32_t>(last - below), false, config_);
+    if (!known) window.max_centre_step_m += max_lean_tan_ * std::abs(dz);
+    const StemSliceFrame frame = slice_frame(slice_z(below), predicted.cx_m, predicted.cy_m, slope);
+    collect_slice(clusters, frame, window);
+    fits_[below] = fit_slice(frame, window, fitter);
     if (fits_[below].found) last = below;
   }
 

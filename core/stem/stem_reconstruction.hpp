@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -72,6 +73,25 @@ struct TreeTraits {
   std::uint32_t circles_off_axis = 0;
 };
 
+/// The stem axis's slope: metres of XY per metre of height.
+struct StemAxisSlope {
+  double tx = 0.0;
+  double ty = 0.0;
+};
+/// A slice's own plane. Each point moves along the stem axis (slope t) to the slice's centre
+/// height and is squeezed by cos(lean) along the lean direction about the origin (a point of
+/// the axis at z_m): a leaning stem's horizontal section, an ellipse smeared by the slice's
+/// thickness, becomes the circle perpendicular to its axis. The identity for slope 0.
+struct StemSliceFrame {
+  double z_m = 0.0;
+  double ox_m = 0.0;
+  double oy_m = 0.0;
+  StemAxisSlope slope{};
+  double ux = 1.0;  ///< unit lean direction
+  double uy = 0.0;
+  double squeeze = 1.0;  ///< cos(lean)
+};
+
 class StemReconstructor {
  public:
   /// `segmentation` gives the admissible radius range [min_radius_m, max_radius_m].
@@ -110,11 +130,19 @@ class StemReconstructor {
     double sum_sq_residual_m2 = 0.0;
     std::uint32_t inliers = 0;
     bool from_previous = false;  ///< trimmed from the previous circle: the fitter found none
+    double z_m = 0.0;            ///< the slice's centre height
   };
 
-  void collect_slice(std::span<const std::span<const Point3f>> clusters, double z_centre_m,
-                     const CircleWindow& window);
-  SliceFit fit_slice(const CircleWindow& window, CircleFitter& fitter);
+  void collect_slice(std::span<const std::span<const Point3f>> clusters,
+                     const StemSliceFrame& frame, const CircleWindow& window);
+  /// Fits the collected slice; the circle is returned in the map frame.
+  SliceFit fit_slice(const StemSliceFrame& frame, const CircleWindow& window, CircleFitter& fitter);
+  /// The axis slope from up to kAxisCircles fitted slices nearest to `k` on one side (below it
+  /// when `below`), clamped to reconstruction.max_lean_deg; nullopt if fewer than two.
+  std::optional<StemAxisSlope> slope_near(std::size_t k, bool below) const;
+  /// The slope over the initial candidates that agree with the anchor (same stem); nullopt if
+  /// fewer than two.
+  std::optional<StemAxisSlope> initial_slope(std::size_t anchor, std::size_t highest_tried) const;
   /// Whether `points` span reconstruction.min_silhouette_fraction of `circle`'s diameter.
   bool wide_enough(std::span<const Point2f> points, const Circle& circle);
   SliceFit trimmed_bullock(const Circle& initial);
@@ -127,6 +155,7 @@ class StemReconstructor {
 
   ReconstructionConfig config_;
   double min_radius_m_;
+  double max_lean_tan_;  ///< tan(reconstruction.max_lean_deg)
   double max_radius_m_;
   StemCapacity capacity_;
 

@@ -429,6 +429,10 @@ const std::vector<Field>& schema() {
                      SYLVA_AT(method.reconstruction.min_silhouette_fraction), 0.0, 1.0,
                      "a cluster's slice circle needs points across this share of its diameter "
                      "(paper: 0, no such test)"));
+    s.push_back(real("reconstruction", "max_lean_deg", SYLVA_AT(method.reconstruction.max_lean_deg),
+                     0.0, 45.0,
+                     "slice tracking follows the stem axis up to this lean (paper: 0, vertical "
+                     "windows and slices)"));
     // [tree_manager] Sec. III-D
     s.push_back(real("tree_manager", "association_radius_m",
                      SYLVA_AT(method.tree_manager.association_radius_m), 0.01, 10.0,

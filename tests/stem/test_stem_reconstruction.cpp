@@ -327,6 +327,59 @@ TEST(StemReconstruction, AStemSeenFromOneSideShowsItsWholeWidth) {
   EXPECT_TRUE(reconstructor.traits().has_dbh);
 }
 
+/// A straight stem of radius `r_m` (perpendicular to its axis) leaning `lean_deg` towards +x from
+/// (3, -2) on a terrain at z = 0.5, 12 m of it seen over 0.7 of its circumference, 5 mm noise.
+std::vector<Point3f> oblique_stem(double lean_deg, double r_m, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  const double t = std::tan(lean_deg * std::numbers::pi / 180.0);
+  // Unit axis (t, 0, 1)/n and two unit vectors perpendicular to it.
+  const double n = std::hypot(t, 1.0);
+  const double e1x = 1.0 / n, e1z = -t / n;  // in the lean plane
+  std::vector<Point3f> points;
+  for (int i = 0; i < 40000; ++i) {
+    const double h = 12.0 * u(rng);
+    const double a = 2.0 * std::numbers::pi * 0.7 * u(rng);
+    const double r = r_m + noise(rng);
+    points.push_back({static_cast<float>(3.0 + t * h + r * std::cos(a) * e1x),
+                      static_cast<float>(-2.0 + r * std::sin(a)),
+                      static_cast<float>(0.5 + h + r * std::cos(a) * e1z)});
+  }
+  return points;
+}
+
+TEST(StemReconstruction, TrackingFollowsALeaningStem) {
+  // 14 degrees of lean (the simulator's broad-leaf trees reach 15): the axis moves 0.25 m per
+  // 1 m slice, beyond max_centre_step_m (0.1 m) around the last circle.
+  constexpr double kLeanDeg = 14.0, kRadius = 0.12;
+  const double t = std::tan(kLeanDeg * std::numbers::pi / 180.0);
+  const std::vector<Point3f> stem = oblique_stem(kLeanDeg, kRadius, kSeed);
+  const std::span<const Point3f> cluster(stem);
+  BullockFitter fitter;
+  ReconstructionConfig vertical;
+  vertical.max_lean_deg = 0.0;  // windows around the last circle, horizontal slices (the paper)
+  StemReconstructor paper(vertical, {}, capacity_for(stem.size()));
+  ASSERT_TRUE(paper.reconstruct(std::span(&cluster, 1), {nullptr, 0.5}, fitter).ok());
+  EXPECT_LT(paper.traits().stem_height_m, 6.0);  // what this stem read before: tracking lost it
+
+  StemReconstructor reconstructor({}, {}, capacity_for(stem.size()));
+  const Status status = reconstructor.reconstruct(std::span(&cluster, 1), {nullptr, 0.5}, fitter);
+  ASSERT_TRUE(status.ok()) << status.error().describe();
+  const TreeTraits& traits = reconstructor.traits();
+  EXPECT_GE(traits.stem_height_m, 11.0);
+  EXPECT_NEAR(traits.lean_deg, kLeanDeg, 0.5);
+  ASSERT_TRUE(traits.has_dbh);
+  // The diameter perpendicular to the axis: a horizontal section would read 2r / cos(lean), 6 mm
+  // more, and a 0.3 m thick one smears it by 7 cm along the lean.
+  EXPECT_NEAR(traits.dbh_m, 2.0 * kRadius, 0.003);
+  for (const StemCurveRow& row : reconstructor.curve()) {
+    EXPECT_NEAR(row.x_m, 3.0 + t * row.h_m, 0.01) << row.h_m;
+    EXPECT_NEAR(row.y_m, -2.0, 0.01) << row.h_m;
+    EXPECT_NEAR(row.diameter_m, 2.0 * kRadius, 0.004) << row.h_m;
+  }
+}
+
 TEST(StemReconstruction, ReportsErrors) {
   StemReconstructor reconstructor({}, {}, capacity_for(100));
   BullockFitter fitter;
