@@ -40,8 +40,10 @@ constexpr double kSilhouetteTrimFraction = 0.05;
 
 /// Fitted slices nearest to the one being fitted that give the axis slope.
 constexpr std::size_t kAxisCircles = 4;
-/// An initial candidate is the anchor's stem when its radius is within this factor of it.
-constexpr double kSameStemRadiusRatio = 1.5;
+/// Two slice circles can be one stem when their radii are within this factor (a metre of taper
+/// is a few per cent; a circle fitted to a root flare, undergrowth or a misregistered blob is
+/// off by more).
+constexpr double kSameStemRadiusRatio = 1.25;
 
 double distance_to(const Point2f& p, const Circle& c) {
   return std::hypot(static_cast<double>(p.x_m) - c.cx_m, static_cast<double>(p.y_m) - c.cy_m);
@@ -330,20 +332,24 @@ std::optional<StemAxisSlope> StemReconstructor::slope_near(std::size_t k, bool b
   return least_squares_slope(std::span<const StemCircle>(near.data(), n), max_lean_tan_);
 }
 
+bool StemReconstructor::same_stem(const SliceFit& a, const SliceFit& b) const {
+  // Centres within the steepest admissible lean (plus one window step), radii within
+  // kSameStemRadiusRatio.
+  const double reach = max_lean_tan_ * std::abs(a.z_m - b.z_m) + config_.max_centre_step_m;
+  if (std::hypot(a.circle.cx_m - b.circle.cx_m, a.circle.cy_m - b.circle.cy_m) > reach) {
+    return false;
+  }
+  const double ratio = a.circle.r_m / b.circle.r_m;
+  return ratio <= kSameStemRadiusRatio && ratio >= 1.0 / kSameStemRadiusRatio;
+}
+
 std::optional<StemAxisSlope> StemReconstructor::initial_slope(std::size_t anchor,
                                                               std::size_t highest_tried) const {
-  // A candidate is the anchor's stem when its centre lies within the steepest admissible lean
-  // (plus one window step) and its radius within a third of the anchor's.
-  const Circle& a = fits_[anchor].circle;
   std::array<StemCircle, kInitialCandidates + kAxisCircles> same{};
   std::size_t n = 0;
   for (std::size_t i = 0; i <= highest_tried && i < fits_.size() && n < same.size(); ++i) {
-    if (!fits_[i].found) continue;
+    if (!fits_[i].found || !same_stem(fits_[i], fits_[anchor])) continue;
     const Circle& c = fits_[i].circle;
-    const double reach =
-        max_lean_tan_ * std::abs(fits_[i].z_m - fits_[anchor].z_m) + config_.max_centre_step_m;
-    if (std::hypot(c.cx_m - a.cx_m, c.cy_m - a.cy_m) > reach) continue;
-    if (c.r_m < a.r_m / kSameStemRadiusRatio || c.r_m > a.r_m * kSameStemRadiusRatio) continue;
     same[n++] = {c.cx_m, c.cy_m, fits_[i].z_m, c.r_m};
   }
   return least_squares_slope(std::span<const StemCircle>(same.data(), n), max_lean_tan_);
@@ -599,7 +605,23 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     }
     misses = 0;
     ++candidates;
-    if (anchor == slice_count || fits_[k].score > fits_[anchor].score) anchor = k;
+  }
+  // NMS over the candidates: the one that most candidates agree with (the same stem), and among
+  // those the best score. By score alone a circle too large for the stem wins where its wider
+  // band catches misregistered points (on `deciduous` seed 1 a 27 cm stem was tracked as 45 cm
+  // from its 0.3 m slice while the two slices above agreed on 26 cm).
+  std::uint32_t best_support = 0;
+  for (std::size_t i = 0; i <= highest_tried; ++i) {
+    if (!fits_[i].found) continue;
+    std::uint32_t support = 0;
+    for (std::size_t j = 0; j <= highest_tried; ++j) {
+      if (fits_[j].found && same_stem(fits_[i], fits_[j])) ++support;
+    }
+    if (support > best_support ||
+        (support == best_support && fits_[i].score > fits_[anchor].score)) {
+      best_support = support;
+      anchor = i;
+    }
   }
   if (anchor == slice_count) {
     traits_.slices_attempted = static_cast<std::uint32_t>(highest_tried + 1);

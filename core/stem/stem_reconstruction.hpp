@@ -140,6 +140,8 @@ class StemReconstructor {
   /// The axis slope from up to kAxisCircles fitted slices nearest to `k` on one side (below it
   /// when `below`), clamped to reconstruction.max_lean_deg; nullopt if fewer than two.
   std::optional<StemAxisSlope> slope_near(std::size_t k, bool below) const;
+  /// Whether two slice circles can be the same stem (see .cpp).
+  bool same_stem(const SliceFit& a, const SliceFit& b) const;
   /// The slope over the initial candidates that agree with the anchor (same stem); nullopt if
   /// fewer than two.
   std::optional<StemAxisSlope> initial_slope(std::size_t anchor, std::size_t highest_tried) const;

@@ -2,6 +2,7 @@
 // misregistered clusters, sloped and partly unknown terrain).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -378,6 +379,39 @@ TEST(StemReconstruction, TrackingFollowsALeaningStem) {
     EXPECT_NEAR(row.y_m, -2.0, 0.01) << row.h_m;
     EXPECT_NEAR(row.diameter_m, 2.0 * kRadius, 0.004) << row.h_m;
   }
+}
+
+TEST(StemReconstruction, TheInitialCircleIsTheOneTheOthersAgreeWith) {
+  // A clean 22 cm-radius ring at the 0.3 m slice (a root flare, undergrowth round the foot) and a
+  // noisier 13 cm stem above it: by score alone the ring wins the initialisation, and the radius
+  // window then holds the whole stack to it. The slices at 1.3 and 2.3 m agree on the stem.
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.008);
+  std::vector<Point3f> points;
+  for (int i = 0; i < 4000; ++i) {
+    const double a = 2.0 * std::numbers::pi * u(rng);
+    points.push_back({static_cast<float>(3.0 + 0.22 * std::cos(a)),
+                      static_cast<float>(-2.0 + 0.22 * std::sin(a)),
+                      static_cast<float>(0.5 + 0.15 + 0.3 * u(rng))});
+  }
+  for (int i = 0; i < 30000; ++i) {
+    const double h = 0.6 + 7.4 * u(rng);
+    const double a = 2.0 * std::numbers::pi * 0.7 * u(rng);
+    const double r = 0.13 + noise(rng);
+    points.push_back({static_cast<float>(3.0 + r * std::cos(a)),
+                      static_cast<float>(-2.0 + r * std::sin(a)), static_cast<float>(0.5 + h)});
+  }
+  const std::span<const Point3f> cluster(points);
+  StemReconstructor reconstructor({}, {}, capacity_for(points.size()));
+  BullockFitter fitter;
+  const Status status = reconstructor.reconstruct(std::span(&cluster, 1), {nullptr, 0.5}, fitter);
+  ASSERT_TRUE(status.ok()) << status.error().describe();
+  const TreeTraits& traits = reconstructor.traits();
+  EXPECT_GE(traits.initial_slice, 1u);
+  ASSERT_TRUE(traits.has_dbh);
+  EXPECT_NEAR(traits.dbh_m, 0.26, 0.005);
+  EXPECT_GE(traits.stem_height_m, 7.0);
 }
 
 TEST(StemReconstruction, ReportsErrors) {
