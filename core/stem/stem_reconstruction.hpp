@@ -1,6 +1,8 @@
 // Single-tree stem reconstruction (Freißmuth et al. 2024, Sec. III-E): circles in horizontal
-// slices of a tree's clusters, robustly initialised by NMS over the first three slices, then
-// constrained slice by slice by a window around the previous circle; per slice the clusters are
+// slices of a tree's clusters, robustly initialised by NMS over the first three slices (the
+// candidate the others agree with), then constrained slice by slice by a window around the
+// previous circle moved along the stem's axis, each slice taken perpendicular to that axis
+// (reconstruction.max_lean_deg; 0 = the paper's vertical windows); per slice the clusters are
 // aligned on their circle centres (Hyyppä et al. 2020), merged, and fitted by Bullock's least
 // squares after iterative trimming. The circles become a FrustumStem, from which the traits are
 // read (position, DBH, stem curve, stem height, lean, volume, canopy hull, tree height, quality).
