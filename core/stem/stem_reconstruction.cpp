@@ -81,6 +81,24 @@ std::optional<StemAxisSlope> least_squares_slope(std::span<const StemCircle> cir
   return slope;
 }
 
+/// The least-squares slope of the kAxisCircles circles nearest to height z_m.
+std::optional<StemAxisSlope> slope_nearest(std::span<const StemCircle> circles, double z_m,
+                                           double max_tan) {
+  std::array<StemCircle, kAxisCircles> near{};
+  std::size_t n = 0;
+  const auto gap = [z_m](const StemCircle& c) { return std::abs(c.z_m - z_m); };
+  for (const StemCircle& c : circles) {
+    if (n < near.size()) {
+      near[n++] = c;
+      continue;
+    }
+    StemCircle* farthest = std::max_element(
+        near.begin(), near.end(), [&](const auto& a, const auto& b) { return gap(a) < gap(b); });
+    if (gap(c) < gap(*farthest)) *farthest = c;
+  }
+  return least_squares_slope(std::span<const StemCircle>(near.data(), n), max_tan);
+}
+
 /// `c` moved along the axis slope by dz_m of height.
 Circle along_axis(const Circle& c, StemAxisSlope slope, double dz_m) {
   return {c.cx_m + slope.tx * dz_m, c.cy_m + slope.ty * dz_m, c.r_m};
@@ -473,23 +491,8 @@ bool StemReconstructor::fit_breast_height_slice(std::span<const std::span<const 
   // Up or down from the nearest circle: either direction's radius change is admissible.
   window.radius_low = std::pow(config_.radius_window_low, steps);
   window.radius_high = 1.0 / window.radius_low;
-  // The axis slope of the stack's circles nearest to breast height.
-  std::array<StemCircle, kAxisCircles> near{};
-  std::size_t n = 0;
-  for (const StemCircle& c : circles_) {
-    if (n < near.size()) {
-      near[n++] = c;
-      continue;
-    }
-    auto* farthest =
-        std::max_element(near.begin(), near.end(), [z_m](const auto& a, const auto& b) {
-          return std::abs(a.z_m - z_m) < std::abs(b.z_m - z_m);
-        });
-    if (std::abs(c.z_m - z_m) < std::abs(farthest->z_m - z_m)) *farthest = c;
-  }
   const StemAxisSlope slope =
-      least_squares_slope(std::span<const StemCircle>(near.data(), n), max_lean_tan_)
-          .value_or(StemAxisSlope{});
+      slope_nearest(circles_.span(), z_m, max_lean_tan_).value_or(StemAxisSlope{});
   const StemSliceFrame frame = slice_frame(z_m, guide->x_m, guide->y_m, slope);
   collect_slice(clusters, frame, window);
   const SliceFit fit = fit_slice(frame, window, fitter);

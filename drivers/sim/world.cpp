@@ -85,7 +85,13 @@ void add_tube(Mesh& mesh, const std::vector<Eigen::Vector3d>& axis,
     mesh.triangle(previous + k, previous + (k + 1) % sides, tip);
 }
 
-/// A straight or bent (droop) tube from `start` in `direction`, `segments` pieces.
+/// add_branch's radius loses this share from its start to its tip (linearly).
+constexpr double kBranchTaper = 0.8;
+/// A sapling's stem starts this far below the terrain (no gap where the terrain mesh is coarse).
+constexpr double kSaplingFootDepthM = 0.1;
+
+/// A straight or bent (droop) tube from `start` in `direction`, `segments` pieces; the radius
+/// tapers by kBranchTaper.
 void add_branch(Mesh& mesh, const Eigen::Vector3d& start, const Eigen::Vector3d& direction,
                 double length_m, double radius_m, double droop_m, std::uint32_t segments,
                 std::uint32_t sides) {
@@ -94,7 +100,7 @@ void add_branch(Mesh& mesh, const Eigen::Vector3d& start, const Eigen::Vector3d&
   for (std::uint32_t s = 0; s <= segments; ++s) {
     const double f = static_cast<double>(s) / segments;
     axis.push_back(start + f * length_m * direction - Eigen::Vector3d(0, 0, droop_m * f * f));
-    radius.push_back(std::max(0.002, radius_m * (1.0 - 0.8 * f)));
+    radius.push_back(std::max(0.002, radius_m * (1.0 - kBranchTaper * f)));
   }
   add_tube(mesh, axis, radius, sides);
 }
@@ -666,17 +672,17 @@ Result<std::unique_ptr<World>> build_world(const Scenario& scenario, const World
     for (std::uint32_t s = 0; s < world->stats.saplings; ++s) {
       Rng rng(derive_seed(seed, kStreamSapling, s));
       const Eigen::Vector2d p = free_spot(world->trees, lo, hi_x, lo, hi_y, 0.5, rng);
-      const Eigen::Vector3d foot(p.x(), p.y(), terrain.height_m(p.x(), p.y()) - 0.1);
+      const Eigen::Vector3d foot(p.x(), p.y(), terrain.height_m(p.x(), p.y()) - kSaplingFootDepthM);
       const double d = rng.uniform(0.01, 0.05);
       const double d_cm = 100.0 * d;
       const double height = kBreastHeightM + std::pow(d_cm / (1.0 + 0.25 * d_cm), 2.0);
       const Eigen::Vector3d dir =
           spherical(rng.uniform(0.0, kTwoPi), kPi / 2 - rng.uniform(0.0, 0.1));
       add_branch(saplings, foot, dir, height, 0.6 * d, 0.0, 4, 6);
-      // add_branch tapers the radius linearly to 20 % at the tip.
-      const double f_bh = std::min(1.0, (kBreastHeightM + 0.1) / height);  // foot 0.1 m down
+      // The truth's DBH is the mesh's diameter at breast height, on add_branch's taper.
+      const double f_bh = std::min(1.0, (kBreastHeightM + kSaplingFootDepthM) / height);
       world->saplings.push_back({foot.x(), foot.y(), terrain.height_m(p.x(), p.y()),
-                                 2.0 * 0.6 * d * (1.0 - 0.8 * f_bh), height});
+                                 2.0 * 0.6 * d * (1.0 - kBranchTaper * f_bh), height});
       for (int b = 0; b < 5; ++b) {
         const double t = rng.uniform(0.4, 0.9) * height;
         add_branch(saplings, foot + t * dir,
