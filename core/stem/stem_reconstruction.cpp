@@ -373,6 +373,27 @@ std::optional<StemAxisSlope> StemReconstructor::initial_slope(std::size_t anchor
   return least_squares_slope(std::span<const StemCircle>(same.data(), n), max_lean_tan_);
 }
 
+StemReconstructor::SliceFit StemReconstructor::track_slice(
+    std::span<const std::span<const Point3f>> clusters, std::size_t k, std::size_t last, double z_m,
+    const std::optional<StemAxisSlope>& first_slope, CircleFitter& fitter) {
+  // The window follows the axis: its centre is the last circle moved along the slope of the
+  // fitted circles on the side already tracked (a leaning stem steps farther per slice than
+  // max_centre_step_m).
+  const bool going_up = k > last;
+  const double dz = z_m - fits_[last].z_m;
+  std::optional<StemAxisSlope> known = slope_near(k, going_up);
+  if (!known) known = first_slope;
+  const StemAxisSlope slope = known.value_or(StemAxisSlope{});
+  const Circle predicted = along_axis(fits_[last].circle, slope, dz);
+  const auto steps = static_cast<std::uint32_t>(going_up ? k - last : last - k);
+  CircleWindow window = window_from(predicted, steps, going_up, config_);
+  // Nothing tells the lean yet (one circle): the window reaches the steepest admissible one.
+  if (!known) window.max_centre_step_m += max_lean_tan_ * std::abs(dz);
+  const StemSliceFrame frame = slice_frame(z_m, predicted.cx_m, predicted.cy_m, slope);
+  collect_slice(clusters, frame, window);
+  return fit_slice(frame, window, fitter);
+}
+
 StemReconstructor::SliceFit StemReconstructor::trimmed_bullock(const Circle& initial) {
   SliceFit fit;
   Circle circle = initial;
@@ -639,21 +660,8 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   // Upward from the anchor, each slice inside the window of the last accepted one.
   std::size_t last = anchor;
   std::uint32_t failures = 0;
-  // The window follows the axis: its centre is the last circle moved along the slope of the
-  // circles below (a leaning stem steps farther per slice than max_centre_step_m).
   for (k = anchor + 1; k < slice_count; ++k) {
-    const double dz = slice_z(k) - slice_z(last);
-    std::optional<StemAxisSlope> known = slope_near(k, true);
-    if (!known) known = first_slope;
-    const StemAxisSlope slope = known.value_or(StemAxisSlope{});
-    const Circle predicted = along_axis(fits_[last].circle, slope, dz);
-    CircleWindow window =
-        window_from(predicted, static_cast<std::uint32_t>(k - last), true, config_);
-    // Nothing tells the lean yet (one circle): the window reaches the steepest admissible one.
-    if (!known) window.max_centre_step_m += max_lean_tan_ * std::abs(dz);
-    const StemSliceFrame frame = slice_frame(slice_z(k), predicted.cx_m, predicted.cy_m, slope);
-    collect_slice(clusters, frame, window);
-    fits_[k] = fit_slice(frame, window, fitter);
+    fits_[k] = track_slice(clusters, k, last, slice_z(k), first_slope, fitter);
     highest_tried = std::max(highest_tried, k);
     if (fits_[k].found) {
       last = k;
@@ -665,17 +673,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   // Downward from the anchor to the first slice.
   last = anchor;
   for (std::size_t below = anchor; below-- > 0;) {
-    const double dz = slice_z(below) - slice_z(last);
-    std::optional<StemAxisSlope> known = slope_near(below, false);
-    if (!known) known = first_slope;
-    const StemAxisSlope slope = known.value_or(StemAxisSlope{});
-    const Circle predicted = along_axis(fits_[last].circle, slope, dz);
-    CircleWindow window =
-        window_from(predicted, static_cast<std::uint32_t>(last - below), false, config_);
-    if (!known) window.max_centre_step_m += max_lean_tan_ * std::abs(dz);
-    const StemSliceFrame frame = slice_frame(slice_z(below), predicted.cx_m, predicted.cy_m, slope);
-    collect_slice(clusters, frame, window);
-    fits_[below] = fit_slice(frame, window, fitter);
+    fits_[below] = track_slice(clusters, below, last, slice_z(below), first_slope, fitter);
     if (fits_[below].found) last = below;
   }
 

@@ -142,6 +142,11 @@ class StemReconstructor {
   /// The axis slope from up to kAxisCircles fitted slices nearest to `k` on one side (below it
   /// when `below`), clamped to reconstruction.max_lean_deg; nullopt if fewer than two.
   std::optional<StemAxisSlope> slope_near(std::size_t k, bool below) const;
+  /// Collects and fits slice k (centre height z_m) in the window that follows the axis from the
+  /// fitted slice `last` (below k when going up, above it when going down).
+  SliceFit track_slice(std::span<const std::span<const Point3f>> clusters, std::size_t k,
+                       std::size_t last, double z_m,
+                       const std::optional<StemAxisSlope>& first_slope, CircleFitter& fitter);
   /// Whether two slice circles can be the same stem (see .cpp).
   bool same_stem(const SliceFit& a, const SliceFit& b) const;
   /// The slope over the initial candidates that agree with the anchor (same stem); nullopt if
