@@ -21,13 +21,19 @@ double cross(const Point3d& o, const Point3d& a, const Point3d& b) {
   return (a.x_m - o.x_m) * (b.y_m - o.y_m) - (a.y_m - o.y_m) * (b.x_m - o.x_m);
 }
 
-/// Andrew's monotone chain: the XY convex hull, counter-clockwise, not closed.
-std::vector<Point3d> hull_2d(std::vector<Point3d> p) {
+/// Andrew's monotone chain: the XY convex hull of `p`, counter-clockwise, not closed, into
+/// `hull`. Sorts `p` in place; `hull`'s capacity is reused (the exports call it once per tree,
+/// on canopies of up to millions of points: no copy of them).
+void hull_2d_into(std::vector<Point3d>& p, std::vector<Point3d>& hull) {
   std::sort(p.begin(), p.end(), [](const Point3d& a, const Point3d& b) {
     return a.x_m < b.x_m || (a.x_m == b.x_m && a.y_m < b.y_m);
   });
-  if (p.size() < 3) return p;
-  std::vector<Point3d> h(2 * p.size());
+  if (p.size() < 3) {
+    hull.assign(p.begin(), p.end());
+    return;
+  }
+  hull.resize(p.size() + 1);  // the chain never holds more than n + 1 points
+  std::vector<Point3d>& h = hull;
   std::size_t k = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
@@ -38,7 +44,12 @@ std::vector<Point3d> hull_2d(std::vector<Point3d> p) {
     h[k++] = p[i - 1];
   }
   h.resize(k - 1);
-  return h;
+}
+
+std::vector<Point3d> hull_2d(std::vector<Point3d> p) {
+  std::vector<Point3d> hull;
+  hull_2d_into(p, hull);
+  return hull;
 }
 
 /// The frustum stack of a stem curve: a ring per row, side quads, bottom and top caps.
@@ -168,6 +179,9 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
   ConvexHull3 hull3(kMaxHullPoints);
   const double canopy_min_height_m = config.method.reconstruction.canopy_min_height_m;
 
+  // Reused from tree to tree (their capacity is the largest canopy's): a fresh vector and a
+  // copy per tree left the allocator holding ~0.4 GB after the mixed plot's 130 trees.
+  std::vector<Point3d> canopy, outline, sample;
   for (const TreeRecord& t : tm.trees()) {
     if (!t.alive) continue;
     std::optional<exports::ExportTree> listed = export_tree(state, t, config);
@@ -175,7 +189,7 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
     exports::ExportTree& e = *listed;
     const bool ok = e.reconstructed;
     // The tree's points: the cloud, and its canopy for the crown geometry.
-    std::vector<Point3d> canopy;
+    canopy.clear();
     tm.for_each_cluster(t.id, [&](std::uint32_t cluster, StampNs, std::uint32_t) {
       if (!tm.cluster_points_map(cluster, *state.poses, scratch)) return;
       for (const Point3d& p : scratch) {
@@ -187,16 +201,20 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
         if (std::isfinite(e.z_m) && p.z_m > e.z_m + canopy_min_height_m) canopy.push_back(p);
       }
     });
+    // The 3-D hull's sample first: the 2-D hull below sorts the canopy.
+    sample.clear();
+    if (canopy.size() >= 4) {
+      const std::size_t stride = canopy.size() / kMaxHullPoints + 1;
+      for (std::size_t i = 0; i < canopy.size(); i += stride) sample.push_back(canopy[i]);
+    }
     if (canopy.size() >= 3) {
       double z_sum = 0.0;
       for (const Point3d& p : canopy) z_sum += p.z_m;
-      e.crown_outline = hull_2d(canopy);
+      hull_2d_into(canopy, outline);
+      e.crown_outline.assign(outline.begin(), outline.end());
       for (Point3d& p : e.crown_outline) p.z_m = z_sum / static_cast<double>(canopy.size());
     }
-    if (canopy.size() >= 4) {
-      std::vector<Point3d> sample;
-      const std::size_t stride = canopy.size() / kMaxHullPoints + 1;
-      for (std::size_t i = 0; i < canopy.size(); i += stride) sample.push_back(canopy[i]);
+    if (!sample.empty()) {
       if (hull3.compute(sample) && !hull3.degenerate()) {
         exports::MeshPart crown;
         crown.tree_id = t.id;
