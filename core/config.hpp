@@ -63,6 +63,11 @@ struct SegmentationConfig {
   /// mean radius) at the height between the bands. Not in the paper.
   double band_support_min_distance_m = 0.1;
   double assignment_max_distance_m = 5.0;
+  /// Capacity of one height band: DBSCAN and the band buffers are sized by it (about 100 bytes
+  /// per point), not by the payload, because a band is a 1 m slice of it (2-3 % on the simulated
+  /// plots). A larger band is thinned evenly to this many points, and the points left out are
+  /// counted and warned about. Not in the paper.
+  std::uint32_t max_band_points = 1'000'000;
 };
 
 /// Sec. III-E, the Randomized Hough Transform.

@@ -65,6 +65,9 @@ Status check_config(const MethodConfig& config, std::size_t max_points) {
     return fail(ErrorCode::kInvalidArgument,
                 "segmentation.nms_radius_m/assignment_max_distance_m: expected >= 0");
   }
+  if (s.max_band_points < 1) {
+    return fail(ErrorCode::kInvalidArgument, "segmentation.max_band_points: expected >= 1");
+  }
   if (!std::isfinite(config.reconstruction.dbh_height_m)) {
     return fail(ErrorCode::kInvalidArgument, "reconstruction.dbh_height_m: expected a number");
   }
@@ -91,7 +94,7 @@ bool axes_agree(const CylinderCandidate& a, const CylinderCandidate& b,
 }  // namespace
 
 Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_points,
-                                   std::size_t lanes) {
+                                   std::size_t lanes, double max_extent_m) {
   configured_ = false;
   terrain_ = nullptr;
   if (Status s = check_config(config, max_points); !s.ok()) return s;
@@ -100,11 +103,21 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
                                                  std::to_string(kMaxLanes) + ", found " +
                                                  std::to_string(lanes));
   }
-  if (Status s = csf_.configure(max_points, config.terrain); !s.ok()) return s;
+  std::uint32_t cloth_cells = config.terrain.max_cloth_cells;
+  if (max_extent_m > 0.0 && std::isfinite(max_extent_m) &&
+      config.terrain.cloth_resolution_m > 0.0) {
+    // A square of side 2 max_extent_m (plus a cell of rounding) around the sensor.
+    const double side_m = 2.0 * max_extent_m + config.terrain.cloth_resolution_m;
+    const std::uint64_t needed =
+        Csf::cells_needed(side_m, side_m, config.terrain.cloth_resolution_m, nullptr, nullptr);
+    cloth_cells = static_cast<std::uint32_t>(std::min<std::uint64_t>(needed, cloth_cells));
+  }
+  if (Status s = csf_.configure(max_points, config.terrain, cloth_cells); !s.ok()) return s;
   config_ = config;
   max_points_ = max_points;
   const SegmentationConfig& seg = config.segmentation;
-  dbscan_ = std::make_unique<Dbscan>(seg, max_points);
+  band_capacity_ = std::min<std::size_t>(max_points, seg.max_band_points);
+  dbscan_ = std::make_unique<Dbscan>(seg, band_capacity_);
   const std::size_t slice_points = std::min(max_points, kMaxSlicePoints);
   band_fitter_ = std::make_unique<BandCylinderFitter>(seg, slice_points);
   fitter_ = make_circle_fitter(config.reconstruction.fitter, config.rht, slice_points);
@@ -118,9 +131,8 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   }
   work_.assign(max_points, Point3f{});
   source_.assign(max_points, 0);
-  band_.assign(max_points, Point3f{});
+  band_.assign(band_capacity_, Point3f{});
   labels_.assign(max_points, 0);
-  offsets_.assign(max_points, 0);
   cluster_points_.assign(max_points, Point3f{});
   cluster_indices_.assign(max_points, 0);
   normalised_of_.assign(max_points, 0);
@@ -131,6 +143,8 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   const auto per_cluster =
       static_cast<std::size_t>(std::max(seg.min_cluster_points, seg.dbscan_min_points));
   const std::size_t max_candidates = max_points / per_cluster + 3;
+  // A band's cluster sizes (at most one per band point), later one end per kept axis.
+  offsets_.assign(std::max(band_capacity_, max_candidates), 0);
   candidates_.allocate(max_candidates);
   support_.allocate(max_candidates);
   kept_candidate_.allocate(max_candidates);
@@ -233,11 +247,26 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
   for (std::uint32_t b = 0; b < 3; ++b) {
     const auto lo = static_cast<float>(seg.band_low_m[b]);
     const auto hi = static_cast<float>(seg.band_high_m[b]);
-    std::size_t k = 0;
+    const auto in_band = [lo, hi](const Point3f& p) { return p.z_m >= lo && p.z_m <= hi; };
+    std::size_t k = 0, in_band_count = 0;
     for (const Point3f& p : normalised) {
-      if (p.z_m >= lo && p.z_m <= hi) band_[k++] = p;
+      if (!in_band(p)) continue;
+      if (k < band_capacity_) band_[k++] = p;
+      ++in_band_count;
     }
-    stats.band_points[b] = k;
+    if (in_band_count > band_capacity_) {
+      // Over capacity: every stride-th band point instead, spread over the whole band (the first
+      // band_capacity_ would be one end of the payload only).
+      const std::size_t stride = (in_band_count + band_capacity_ - 1) / band_capacity_;
+      k = 0;
+      std::size_t seen = 0;
+      for (const Point3f& p : normalised) {
+        if (!in_band(p)) continue;
+        if (seen++ % stride == 0) band_[k++] = p;
+      }
+      stats.thinned_band_points += in_band_count - k;
+    }
+    stats.band_points[b] = in_band_count;
     if (k == 0) continue;
     const std::span<std::int32_t> labels(labels_.data(), k);
     const std::span<std::uint32_t> sizes(offsets_.data(), k);

@@ -14,7 +14,8 @@
 // the terrain (the centre of a windowed circle fit to the cluster's slice there, else the band
 // cylinder's axis extrapolated).
 //
-// configure() sizes every buffer (about 56 bytes per point of capacity, plus CSF and DBSCAN);
+// configure() sizes every buffer (about 40 bytes per point of payload capacity, and DBSCAN with
+// the band buffers, about 100 bytes per point, by segmentation.max_band_points);
 // process() allocates nothing for inputs within capacity (error messages aside). Deterministic:
 // the circle fitter is reseeded with rht.seed before every cluster. Not thread-safe itself, but
 // the band-cylinder fits of a band's clusters and the nearest-axis assignment are independent
@@ -75,6 +76,9 @@ struct SegmentationStats {
   std::uint64_t refined_axis_points = 0;     ///< axis points from a circle fit at dbh_height_m
   std::uint64_t unsupported_candidates = 0;  ///< candidates seen in too few bands (not NMS'd)
   std::uint64_t axis_points_from_breast_band = 0;  ///< started from the breast-height band's axis
+  /// Band points left out because a band held more than segmentation.max_band_points (the band is
+  /// thinned evenly: every s-th point kept, s the smallest stride that fits).
+  std::uint64_t thinned_band_points = 0;
 };
 
 class PayloadSegmenter {
@@ -86,9 +90,13 @@ class PayloadSegmenter {
   static constexpr std::size_t kAssignChunksPerLane = 4;
 
   /// Sizes everything for payloads of up to `max_points` points and for runners of up to `lanes`
-  /// lanes (allocates). kInvalidArgument for parameters out of their domain (the message names
-  /// the field).
-  Status configure(const MethodConfig& config, std::size_t max_points, std::size_t lanes = 1);
+  /// lanes (allocates). `max_extent_m` > 0: every payload point lies within this horizontal
+  /// distance of the sensor (the payload's range crop), so the cloth is sized for a square of
+  /// twice that side instead of terrain.max_cloth_cells (a payload beyond it is a kCapacity error
+  /// naming its box). kInvalidArgument for parameters out of their domain (the message names the
+  /// field).
+  Status configure(const MethodConfig& config, std::size_t max_points, std::size_t lanes = 1,
+                   double max_extent_m = 0.0);
 
   /// points: the payload in its sensor frame; map_from_sensor: the payload pose (only its roll and
   /// pitch are used, for gravity alignment). should_stop: polled by CSF (deadline). runner: runs
@@ -120,6 +128,7 @@ class PayloadSegmenter {
  private:
   MethodConfig config_{};
   std::size_t max_points_ = 0;
+  std::size_t band_capacity_ = 0;  ///< min(max_points_, segmentation.max_band_points)
   bool configured_ = false;
   Csf csf_;
   std::unique_ptr<Dbscan> dbscan_;
@@ -129,9 +138,9 @@ class PayloadSegmenter {
   // height-normalised non-ground points; source_ maps those back to input indices.
   std::vector<Point3f> work_;
   std::vector<std::uint32_t> source_;
-  std::vector<Point3f> band_;            ///< one band's points
+  std::vector<Point3f> band_;            ///< one band's points (band capacity)
   std::vector<std::int32_t> labels_;     ///< DBSCAN labels of a band, then axis labels
-  std::vector<std::uint32_t> offsets_;   ///< cluster sizes -> ends (counting sort)
+  std::vector<std::uint32_t> offsets_;   ///< cluster sizes -> ends (counting sort; band capacity)
   std::vector<Point3f> cluster_points_;  ///< a band's points sorted by cluster, then the output
   std::vector<std::uint32_t> cluster_indices_;
   std::vector<std::uint32_t> normalised_of_;  ///< per output point: its index in work_

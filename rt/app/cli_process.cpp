@@ -53,14 +53,17 @@ void print_summary(const Mission& mission, double seconds) {
       "DBH %.3f m) in %.1f s; %u thinner stems below the caliper limit not listed\n",
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
       alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, unlisted);
-  if (c.payloads_skipped_no_pose + c.payload_errors + c.clusters_rejected + c.voxel_dropped > 0) {
+  if (c.payloads_skipped_no_pose + c.payload_errors + c.clusters_rejected + c.voxel_dropped +
+          c.band_points_thinned >
+      0) {
     std::printf(
         "  dropped: %llu payloads without pose, %llu payload errors, %llu clusters rejected, %llu "
-        "points beyond the voxel buffer\n",
+        "points beyond the voxel buffer, %llu band points beyond segmentation.max_band_points\n",
         static_cast<unsigned long long>(c.payloads_skipped_no_pose),
         static_cast<unsigned long long>(c.payload_errors),
         static_cast<unsigned long long>(c.clusters_rejected),
-        static_cast<unsigned long long>(c.voxel_dropped));
+        static_cast<unsigned long long>(c.voxel_dropped),
+        static_cast<unsigned long long>(c.band_points_thinned));
   }
   const AccumulatorStats& a = mission.accumulator_stats();
   if (a.points_in > 0) {
@@ -95,6 +98,8 @@ int run_process(const ProcessArgs& args) {
   options.use_pose_graph = !args.odometry_only;
   options.reconstruct_all_at_end = args.reconstruct_all || !args.covered_only ||
                                    (!args.cloud.empty() && args.trajectory.empty());
+  // A cloud without a trajectory is one static scan: its points are not range-cropped.
+  options.uncropped_payloads = !args.cloud.empty() && args.trajectory.empty();
   Mission mission;
   if (auto s = mission.configure(*config, options); !s) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";

@@ -348,6 +348,10 @@ const std::vector<Field>& schema() {
     s.push_back(real("segmentation", "assignment_max_distance_m",
                      SYLVA_AT(method.segmentation.assignment_max_distance_m), 0.01, 50.0,
                      "points farther from every axis stay unassigned"));
+    s.push_back(
+        integer("segmentation", "max_band_points", SYLVA_AT(method.segmentation.max_band_points),
+                1000, 100'000'000,
+                "capacity of one height band (DBSCAN); a larger band is thinned evenly, counted"));
     // [rht] Sec. III-E
     s.push_back(integer("rht", "iterations", SYLVA_AT(method.rht.iterations), 1, 1'000'000,
                         "triplets sampled per circle (paper: 500)"));

@@ -106,7 +106,8 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   }
   const std::size_t lanes = config.runtime.scheduler.segmentation_threads;
   segmentation_pool_.reset();
-  if (auto s = segmenter_.configure(m, payload_points, lanes); !s) return s;
+  const double payload_extent_m = options.uncropped_payloads ? 0.0 : m.payload.range_crop_m;
+  if (auto s = segmenter_.configure(m, payload_points, lanes, payload_extent_m); !s) return s;
   segmentation_pool_ = std::make_unique<rt::TaskPool>(lanes);
   TreeManagerCapacity capacity;
   capacity.max_trees = m.tree_manager.max_trees;
@@ -244,7 +245,16 @@ void Mission::complete_payload() {
   auto payload = accumulator_.finish(*voxel_sink_);
   counters_.voxel_dropped = voxel_sink_->dropped();
   if (!payload) return;
-  // The payload is kept in its own sensor frame; its map pose comes from the pose graph.
+  // The payload is kept in its own sensor frame; its map pose comes from the pose graph. With
+  // nothing held before it and its pose known, it is processed from the accumulator's buffer at
+  // once (what retry_held_payloads would do with the copy), saving the copy and its allocation.
+  if (held_.empty()) {
+    if (const auto pose = poses_.pose_at(payload->stamp_ns)) {
+      process_payload(payload->stamp_ns, *pose, payload->points, payload->path,
+                      payload->last_stamp_ns);
+      return;
+    }
+  }
   HeldPayload held;
   held.stamp_ns = payload->stamp_ns;
   held.odom_pose = payload->odom_pose;
@@ -304,6 +314,18 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
     return;
   }
   timing.csf_stopped_early = segmented->csf_stopped_early;
+  for (const std::uint64_t k : segmented->band_points) {
+    timing.largest_band_points = std::max(timing.largest_band_points, k);
+  }
+  timing.cluster_points = segmenter_.cluster_points().size();
+  if (segmented->thinned_band_points > 0) {
+    counters_.band_points_thinned += segmented->thinned_band_points;
+    warn("payload " + std::to_string(stamp_ns) + ": a height band held " +
+         std::to_string(timing.largest_band_points) + " points, more than segmentation." +
+         "max_band_points = " + std::to_string(config_.method.segmentation.max_band_points) + "; " +
+         std::to_string(segmented->thinned_band_points) +
+         " band points were left out (the band thinned evenly); raise the capacity");
+  }
   t0 = std::chrono::steady_clock::now();
   if (auto s = tree_manager_.add_payload(stamp_ns, path); !s) {
     ++counters_.payload_errors;
@@ -472,7 +494,9 @@ Status Mission::write_timings(const std::string& directory) const {
             << ", \"terrain_ms\": " << fmt(t.terrain_ms, 2)
             << ", \"reconstruction_ms\": " << fmt(t.reconstruction_ms, 2)
             << ", \"reconstructions\": " << t.reconstructions
-            << ", \"csf_stopped_early\": " << (t.csf_stopped_early ? "true" : "false") << "}"
+            << ", \"csf_stopped_early\": " << (t.csf_stopped_early ? "true" : "false")
+            << ", \"largest_band_points\": " << t.largest_band_points
+            << ", \"cluster_points\": " << t.cluster_points << "}"
             << (i + 1 < timings_.size() ? "," : "") << "\n";
   }
   const MissionCounters& c = counters_;
@@ -486,7 +510,8 @@ Status Mission::write_timings(const std::string& directory) const {
           << ", \"reconstruction_failures\": " << c.reconstruction_failures
           << ", \"voxel_dropped\": " << c.voxel_dropped
           << ", \"payloads_restored\": " << c.payloads_restored
-          << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed << "}\n}\n";
+          << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed
+          << ", \"band_points_thinned\": " << c.band_points_thinned << "}\n}\n";
   return write_atomically(directory + "/timings.json", timings.str());
 }
 

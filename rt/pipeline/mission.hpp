@@ -56,6 +56,8 @@ struct PayloadTiming {
   double reconstruction_ms = 0.0;
   std::uint32_t reconstructions = 0;
   bool csf_stopped_early = false;
+  std::uint64_t largest_band_points = 0;  ///< of the three height bands (sizes max_band_points)
+  std::uint64_t cluster_points = 0;       ///< points given to the payload's clusters
 };
 
 struct MissionCounters {
@@ -72,6 +74,7 @@ struct MissionCounters {
   std::uint64_t voxel_dropped = 0;
   std::uint64_t payloads_restored = 0;      ///< taken from a tree store by resume()
   std::uint64_t scans_skipped_resumed = 0;  ///< scans a resumed mission had already processed
+  std::uint64_t band_points_thinned = 0;    ///< left out of bands over segmentation.max_band_points
 };
 
 struct MissionOptions {
@@ -82,6 +85,9 @@ struct MissionOptions {
   /// Ignore pose-graph updates altogether: poses are the drifting odometry (the odometry-only
   /// case of the loop-closure study).
   bool use_pose_graph = true;
+  /// Payload points may lie anywhere (a static scan processed as one payload), not only within
+  /// payload.range_crop_m of the sensor: the cloth is sized by terrain.max_cloth_cells.
+  bool uncropped_payloads = false;
 };
 
 /// Work the runtime's scheduler may shed (rt/degradation_ladder.hpp). The default sheds nothing,

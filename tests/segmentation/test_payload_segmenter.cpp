@@ -3,6 +3,7 @@
 // payloads: empty, all ground, NaNs, an early CSF stop, capacity and configuration errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -362,6 +363,50 @@ TEST(PayloadSegmenter, DeterministicAndAllocationFree) {
   }
 }
 
+/// A band larger than segmentation.max_band_points is thinned evenly (every stride-th point),
+/// the points left out are counted exactly, nothing allocates, and the stems are still found.
+TEST(PayloadSegmenter, ABandOverItsCapacityIsThinnedEvenlyAndCounted) {
+  const SyntheticPayload& p = scene();
+  PayloadSegmenter full;
+  ASSERT_TRUE(full.configure(default_config(), p.points_sensor.size()).ok());
+  Result<SegmentationStats> whole = full.process(p.points_sensor, p.map_from_sensor);
+  ASSERT_TRUE(whole.ok());
+  EXPECT_EQ(whole.value().thinned_band_points, 0u);
+  const Evaluation reference = evaluate(p, full);
+
+  // A capacity a little above half the largest band: that band (and any other above it) keeps
+  // every second point.
+  std::uint64_t largest = 0;
+  for (const std::uint64_t k : whole.value().band_points) largest = std::max(largest, k);
+  ASSERT_GT(largest, 4000u);
+  MethodConfig config = default_config();
+  config.segmentation.max_band_points = static_cast<std::uint32_t>(largest / 2 + 10);
+  std::uint64_t expected_thinned = 0;
+  for (const std::uint64_t k : whole.value().band_points) {
+    if (k <= config.segmentation.max_band_points) continue;
+    const std::uint64_t stride =
+        (k + config.segmentation.max_band_points - 1) / config.segmentation.max_band_points;
+    expected_thinned += k - (k + stride - 1) / stride;
+  }
+  ASSERT_GT(expected_thinned, 0u);
+  PayloadSegmenter thinned;
+  ASSERT_TRUE(thinned.configure(config, p.points_sensor.size()).ok());
+  Result<SegmentationStats> r{SegmentationStats{}};
+  const std::uint64_t allocations = alloc_guard::count_allocations(
+      [&] { r = thinned.process(p.points_sensor, p.map_from_sensor); });
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(r.value().thinned_band_points, expected_thinned);
+  for (int b = 0; b < 3; ++b) EXPECT_EQ(r.value().band_points[b], whole.value().band_points[b]);
+  // Half the density of a 0.1 m DBSCAN neighbourhood still holds every stem the full bands found.
+  const Evaluation e = evaluate(p, thinned);
+  for (std::size_t s = 0; s < p.stems.size(); ++s) {
+    if (reference.matches_per_stem[s] == 1) {
+      EXPECT_EQ(e.matches_per_stem[s], 1) << "stem " << s;
+    }
+  }
+}
+
 /// A runner that runs the tasks backwards, each on another lane: any dependence of the result on
 /// task order or lane shows.
 class ReversedRunner final : public TaskRunner {
@@ -559,6 +604,11 @@ TEST(PayloadSegmenter, CapacityAndConfigurationErrors) {
   bad = default_config();
   bad.segmentation.min_cluster_points = 0;
   EXPECT_FALSE(seg.configure(bad, 10).ok());
+  bad = default_config();
+  bad.segmentation.max_band_points = 0;
+  s = seg.configure(bad, 10);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().message.find("segmentation.max_band_points"), std::string::npos);
 }
 
 }  // namespace
