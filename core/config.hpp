@@ -138,6 +138,10 @@ struct TreeManagerConfig {
   double cluster_quantum_m = 0.001;  ///< clusters stored as int16 offsets of this step
   std::uint32_t max_trees = 20'000;
   std::uint32_t max_clusters = 200'000;
+  /// Capacity of the stored cluster points, 6 bytes each (int16 offsets); what a mission keeps
+  /// grows with its length: 32 M points after the 440 s `deciduous` walk, 37.5 M after the 922 s
+  /// `hectare` walk (seed 1).
+  std::uint32_t max_cluster_points = 40'000'000;
   double realign_min_shift_m = 0.005;  ///< re-pose clusters only when a keyframe moved this much
 };
 

@@ -29,6 +29,12 @@ struct SchedulerConfig {
   /// Threads a payload's segmentation runs its independent work on (the band-cylinder fits, the
   /// nearest-axis assignment): the payload worker plus segmentation_threads - 1 helpers.
   std::uint32_t segmentation_threads = 2;
+  /// After a payload, reconstructions stop once they have taken this long (the tree in hand is
+  /// finished); the rest follow the next payloads, or the mission end. They share the mission
+  /// thread with the accumulator, so one loop closure that re-reconstructs a hundred trees would
+  /// otherwise hold the scans for seconds. 0 = no limit. Not applied in lockstep replays (speed
+  /// 0), whose output equals `sylva process`. Not in the paper.
+  double reconstruction_budget_s = 2.0;
   // Fault injection, for tests and benchmarks only: delays the chosen stage by fault_delay_ms per
   // scan (ingest), per payload (payload) or per reconstruction, for the payloads
   // [fault_first_payload, fault_first_payload + fault_payload_count) (count 0 = to the end).
@@ -40,7 +46,7 @@ struct SchedulerConfig {
 
 /// Fixed memory budget: every buffer is sized from this at start-up.
 struct MemoryConfig {
-  double memory_budget_mb = 1024.0;
+  double memory_budget_mb = 1536.0;
   std::uint32_t scan_slots = 64;  ///< revolutions buffered between ingest and accumulator
   std::uint32_t max_points_per_scan = 131'072;
   std::uint32_t packet_slots = 4096;

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/algo/grid_index.hpp"
+#include "core/base/buffer_bytes.hpp"
 #include "core/base/result.hpp"
 #include "core/base/types.hpp"
 #include "core/config.hpp"
@@ -53,6 +54,10 @@ class Dbscan {
   [[nodiscard]] double eps_m() const { return eps_m_; }
   [[nodiscard]] std::int32_t min_points() const { return min_points_; }
   [[nodiscard]] std::size_t capacity() const { return grid_.capacity(); }
+  /// The bytes its constructor sized (for the memory budget).
+  [[nodiscard]] std::uint64_t buffer_bytes() const {
+    return grid_.buffer_bytes() + sylva::buffer_bytes_of(core_, stack_, unlabelled_);
+  }
 
  private:
   double eps_m_;

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "core/algo/circle_fit.hpp"
+#include "core/base/buffer_bytes.hpp"
 #include "core/base/types.hpp"
 
 namespace sylva {
@@ -34,6 +35,11 @@ class GridIndex {
   void configure(std::size_t max_points);
 
   [[nodiscard]] std::size_t capacity() const { return capacity_; }
+  /// The bytes configure() sized (for the memory budget).
+  [[nodiscard]] std::uint64_t buffer_bytes() const {
+    return sylva::buffer_bytes_of(x_, y_, z_, cx_, cy_, cz_, indexed_, bucket_start_, sorted_,
+                                  sorted_points_);
+  }
 
   /// Indexes `points` with cubic cells of `cell_m`; false (and an empty grid) if there are more
   /// points than the capacity or the cell is not positive. Allocates nothing.

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <string>
 
+#include "core/base/buffer_bytes.hpp"
+
 namespace sylva {
 
 Status VoxelFilter::configure(std::size_t capacity_points, double voxel_size_m, Point3d origin_m,
@@ -36,6 +38,12 @@ Status VoxelFilter::configure(std::size_t capacity_points, double voxel_size_m, 
   origin_m_ = origin_m;
   stats_ = {};
   return ok_status();
+}
+
+std::uint64_t VoxelFilter::buffer_bytes() const noexcept {
+  const std::uint64_t leaves = head_ ? std::bit_ceil(run_begin_.capacity()) : 0;
+  return buffer_bytes_of(entries_, run_begin_) +
+         leaves * (2 * sizeof(std::size_t) + sizeof(std::uint64_t) + 2 * sizeof(std::uint32_t));
 }
 
 bool VoxelFilter::key_of(const Point3f& p, std::uint64_t& key) const noexcept {

@@ -66,6 +66,8 @@ class VoxelFilter {
 
   [[nodiscard]] const VoxelStats& stats() const noexcept { return stats_; }
   [[nodiscard]] std::size_t capacity() const noexcept { return entries_.capacity(); }
+  /// The bytes configure() sized (for the memory budget).
+  [[nodiscard]] std::uint64_t buffer_bytes() const noexcept;
   /// Sorted runs buffered for the current payload.
   [[nodiscard]] std::size_t runs() const noexcept { return run_begin_.size(); }
   [[nodiscard]] double voxel_size_m() const noexcept { return voxel_size_m_; }

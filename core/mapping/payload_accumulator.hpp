@@ -14,6 +14,7 @@
 #include <optional>
 #include <span>
 
+#include "core/base/buffer_bytes.hpp"
 #include "core/base/fixed_vector.hpp"
 #include "core/base/result.hpp"
 #include "core/base/types.hpp"
@@ -74,6 +75,11 @@ class PayloadAccumulator {
   [[nodiscard]] StampNs latest_odometry_ns() const;
 
   [[nodiscard]] const AccumulatorStats& stats() const { return stats_; }
+  /// The bytes configure() sized (for the memory budget).
+  [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
+    return sylva::buffer_bytes_of(odometry_, scan_buffer_, payload_points_, path_,
+                                  path_distance_m_);
+  }
 
  private:
   std::optional<Pose> odometry_at(StampNs stamp_ns) const;

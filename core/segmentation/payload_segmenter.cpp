@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/algo/circle_fitters.hpp"
+#include "core/base/buffer_bytes.hpp"
 #include "core/geometry/pose_math.hpp"
 
 namespace sylva {
@@ -155,6 +156,14 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   assign_tasks_.allocate(kAssignChunksPerLane * lanes);
   configured_ = true;
   return ok_status();
+}
+
+std::uint64_t PayloadSegmenter::buffer_bytes() const noexcept {
+  return csf_.buffer_bytes() + (dbscan_ ? dbscan_->buffer_bytes() : 0) +
+         buffer_bytes_of(work_, source_, band_, labels_, offsets_, cluster_points_,
+                         cluster_indices_, normalised_of_, slice_, candidates_, support_,
+                         kept_candidate_, kept_, kept_fitness_, clusters_, fit_tasks_,
+                         assign_tasks_);
 }
 
 void PayloadSegmenter::fit_task(void* self_ptr, std::size_t task, std::size_t lane) {

@@ -107,6 +107,11 @@ class PayloadSegmenter {
                                     const std::function<bool()>& should_stop = {},
                                     TaskRunner* runner = nullptr);
 
+  /// The bytes configure() sized (for the memory budget): the per-point buffers, CSF, DBSCAN
+  /// (both by their own capacities) and the bounded candidate lists. The circle and band fitters
+  /// (a few MB per lane) are not counted.
+  [[nodiscard]] std::uint64_t buffer_bytes() const noexcept;
+
   /// The clusters of the last process(), fittest first.
   [[nodiscard]] std::span<const SegmentedCluster> clusters() const { return clusters_.span(); }
   /// Their points, sensor frame, concatenated in cluster order.

@@ -25,6 +25,7 @@
 #include <span>
 #include <vector>
 
+#include "core/base/buffer_bytes.hpp"
 #include "core/base/result.hpp"
 #include "core/base/types.hpp"
 #include "core/config.hpp"
@@ -87,6 +88,12 @@ class Csf {
   Result<CsfResult> process(std::span<const Point3f> cloud, const CsfShouldStop& should_stop = {});
 
   [[nodiscard]] const TerrainConfig& config() const noexcept { return config_; }
+  /// The bytes configure() sized (for the memory budget).
+  [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
+    return sylva::buffer_bytes_of(labels_, ihv_, z_, z_old_, movable_, column_nearest_,
+                                  scratch_index_, scratch_bound_, cloth_.height_m,
+                                  cloth_.ground_support);
+  }
   /// The inverted height value of every cloth node after process() (row-major, like the cloth);
   /// for tests and diagnostics.
   [[nodiscard]] std::span<const float> inverted_heights() const noexcept {

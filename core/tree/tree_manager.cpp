@@ -155,9 +155,12 @@ Result<std::uint32_t> TreeManager::add_cluster(const ClusterInput& cluster,
   if (clusters_.full() || trees_.full() ||
       points_.size() + cluster.points_sensor.size() > points_.capacity()) {
     ++stats_.clusters_rejected_capacity;
-    return fail(ErrorCode::kCapacity, "tree manager: cluster capacity exhausted (" +
-                                          std::to_string(clusters_.capacity()) + " clusters, " +
-                                          std::to_string(points_.capacity()) + " points)");
+    return fail(ErrorCode::kCapacity,
+                "tree manager: capacity exhausted (tree_manager.max_clusters = " +
+                    std::to_string(clusters_.capacity()) +
+                    ", max_cluster_points = " + std::to_string(points_.capacity()) +
+                    ", max_trees = " + std::to_string(trees_.capacity()) + "): the cluster of " +
+                    std::to_string(cluster.points_sensor.size()) + " points is not stored");
   }
   StoredCluster stored;
   stored.payload_stamp_ns = cluster.payload_stamp_ns;

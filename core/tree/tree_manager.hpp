@@ -15,6 +15,7 @@
 #include <optional>
 #include <span>
 
+#include "core/base/buffer_bytes.hpp"
 #include "core/base/fixed_vector.hpp"
 #include "core/base/result.hpp"
 #include "core/base/types.hpp"
@@ -98,6 +99,14 @@ class TreeManager {
   [[nodiscard]] const TreeRecord* tree(std::uint32_t id) const;
   [[nodiscard]] std::uint32_t alive_tree_count() const;
   [[nodiscard]] const TreeManagerStats& stats() const { return stats_; }
+  /// The bytes configure() sized (for the memory budget): every pool at its capacity.
+  [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
+    return sylva::buffer_bytes_of(trees_, clusters_, points_, payloads_, path_samples_,
+                                  bearing_scratch_, tree_touched_);
+  }
+  /// Cluster points stored so far, and the pool's capacity (tree_manager.max_cluster_points).
+  [[nodiscard]] std::size_t stored_points() const noexcept { return points_.size(); }
+  [[nodiscard]] std::size_t point_capacity() const noexcept { return points_.capacity(); }
 
   /// Coverage of a tree from the sensor paths of the payloads its clusters came from.
   [[nodiscard]] Coverage coverage(std::uint32_t tree_id, const PoseGraphView& poses);

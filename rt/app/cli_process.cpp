@@ -53,6 +53,10 @@ void print_summary(const Mission& mission, double seconds) {
       "DBH %.3f m) in %.1f s; %u thinner stems below the caliper limit not listed\n",
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
       alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, unlisted);
+  std::printf(
+      "  tree database: %llu of %llu cluster points stored (tree_manager.max_cluster_points)\n",
+      static_cast<unsigned long long>(mission.trees().stored_points()),
+      static_cast<unsigned long long>(mission.trees().point_capacity()));
   if (c.payloads_skipped_no_pose + c.payload_errors + c.clusters_rejected + c.voxel_dropped +
           c.band_points_thinned >
       0) {

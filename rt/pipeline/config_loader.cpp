@@ -451,6 +451,9 @@ const std::vector<Field>& schema() {
                         10'000'000, "capacity of the tree database"));
     s.push_back(integer("tree_manager", "max_clusters", SYLVA_AT(method.tree_manager.max_clusters),
                         1, 100'000'000, "capacity of stored clusters"));
+    s.push_back(integer("tree_manager", "max_cluster_points",
+                        SYLVA_AT(method.tree_manager.max_cluster_points), 1000, 2'000'000'000,
+                        "capacity of stored cluster points (6 bytes each)"));
     s.push_back(real("tree_manager", "realign_min_shift_m",
                      SYLVA_AT(method.tree_manager.realign_min_shift_m), 0.0, 10.0,
                      "re-pose clusters when their keyframe moved at least this much"));
@@ -479,6 +482,10 @@ const std::vector<Field>& schema() {
     s.push_back(real("scheduler", "recover_below_fraction",
                      SYLVA_AT(runtime.scheduler.recover_below_fraction), 0.0, 1.0,
                      "step back down the ladder when a payload took less than this share"));
+    s.push_back(real("scheduler", "reconstruction_budget_s",
+                     SYLVA_AT(runtime.scheduler.reconstruction_budget_s), 0.0, 3600.0,
+                     "reconstructions after a payload stop after this long, the rest follow later "
+                     "(0 = no limit; not in lockstep)"));
     s.push_back(integer("scheduler", "segmentation_threads",
                         SYLVA_AT(runtime.scheduler.segmentation_threads), 1, 64,
                         "threads for a payload's cylinder fits and assignment (1 = the payload "

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "core/algo/circle_fitters.hpp"
+#include "core/base/buffer_bytes.hpp"
 #include "core/geometry/pose_math.hpp"
 #include "rt/pipeline/store_replay.hpp"
 
@@ -74,6 +75,9 @@ class Mission::VoxelSink final : public PointSink {
     buffered_ = 0;
   }
   [[nodiscard]] std::uint64_t dropped() const { return dropped_; }
+  [[nodiscard]] std::uint64_t buffer_bytes() const {
+    return filter_.buffer_bytes() + sylva::buffer_bytes(compacted_);
+  }
 
  private:
   void compact() {
@@ -88,6 +92,27 @@ class Mission::VoxelSink final : public PointSink {
   std::size_t buffered_ = 0;
   std::uint64_t dropped_ = 0;
 };
+
+std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
+  const MethodConfig& m = config_.method;
+  std::vector<BufferSize> sizes;
+  const auto add = [&](std::string name, std::uint64_t bytes) {
+    sizes.push_back({std::move(name), bytes});
+  };
+  const std::string payload = std::to_string(m.payload.max_points);
+  if (voxel_sink_)
+    add("voxel filter (payload.max_points = " + payload + ")", voxel_sink_->buffer_bytes());
+  add("payload accumulator (payload.max_points = " + payload + ")", accumulator_.buffer_bytes());
+  add("payload segmenter (payload.max_points = " + payload + ", segmentation.max_band_points = " +
+          std::to_string(m.segmentation.max_band_points) + ")",
+      segmenter_.buffer_bytes());
+  add("tree database (tree_manager.max_cluster_points = " +
+          std::to_string(m.tree_manager.max_cluster_points) +
+          ", max_clusters = " + std::to_string(m.tree_manager.max_clusters) + ")",
+      tree_manager_.buffer_bytes());
+  add("reconstruction cluster scratch", sylva::buffer_bytes(cluster_scratch_));
+  return sizes;
+}
 
 Mission::Mission() = default;
 Mission::~Mission() = default;
@@ -112,6 +137,7 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   TreeManagerCapacity capacity;
   capacity.max_trees = m.tree_manager.max_trees;
   capacity.max_clusters = m.tree_manager.max_clusters;
+  capacity.max_cluster_points = m.tree_manager.max_cluster_points;
   if (auto s = tree_manager_.configure(m.tree_manager, m.reconstruction, m.payload.range_crop_m,
                                        capacity);
       !s) {
@@ -140,6 +166,7 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   results_.clear();
   timings_.clear();
   warnings_.clear();
+  capacity_warned_ = false;
   counters_ = {};
   graph_version_ = 0;
   poses_ = PoseGraphView{};
@@ -345,6 +372,12 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
       ++counters_.clusters;
     } else {
       ++counters_.clusters_rejected;
+      // Once per mission: a full database rejects every later cluster the same way.
+      if (r.error().code == ErrorCode::kCapacity && !capacity_warned_) {
+        capacity_warned_ = true;
+        warn("payload " + std::to_string(stamp_ns) + ": " + r.error().describe() +
+             "; later clusters are rejected and counted (clusters_rejected)");
+      }
     }
   }
   timing.clusters = segmenter_.clusters().size();
@@ -365,12 +398,20 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
 }
 
 std::uint32_t Mission::reconstruct_ready(bool all) {
-  std::uint32_t done = 0;
+  std::uint32_t done = 0, attempted = 0;
   if (results_.size() < tree_manager_.trees().size()) results_.resize(tree_manager_.trees().size());
+  const double budget_s = degradation_.reconstruction_budget_s;
+  const auto start = std::chrono::steady_clock::now();
   for (const TreeRecord& t : tree_manager_.trees()) {
     if (!t.alive) continue;
     if (t.reconstructed) continue;
     if (!all && !tree_manager_.needs_reconstruction(t.id, poses_)) continue;
+    // The budget: the trees left keep reconstructed = false and are taken up by the next call.
+    if (budget_s > 0.0 && attempted > 0 && elapsed_ms(start) >= budget_s * 1e3) {
+      ++counters_.reconstruction_budget_cuts;
+      break;
+    }
+    ++attempted;
     if (reconstruct_tree(t.id)) ++done;
   }
   return done;
@@ -511,7 +552,8 @@ Status Mission::write_timings(const std::string& directory) const {
           << ", \"voxel_dropped\": " << c.voxel_dropped
           << ", \"payloads_restored\": " << c.payloads_restored
           << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed
-          << ", \"band_points_thinned\": " << c.band_points_thinned << "}\n}\n";
+          << ", \"band_points_thinned\": " << c.band_points_thinned
+          << ", \"reconstruction_budget_cuts\": " << c.reconstruction_budget_cuts << "}\n}\n";
   return write_atomically(directory + "/timings.json", timings.str());
 }
 

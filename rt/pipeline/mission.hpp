@@ -75,6 +75,7 @@ struct MissionCounters {
   std::uint64_t payloads_restored = 0;      ///< taken from a tree store by resume()
   std::uint64_t scans_skipped_resumed = 0;  ///< scans a resumed mission had already processed
   std::uint64_t band_points_thinned = 0;    ///< left out of bands over segmentation.max_band_points
+  std::uint64_t reconstruction_budget_cuts = 0;  ///< payloads whose reconstructions hit the budget
 };
 
 struct MissionOptions {
@@ -96,6 +97,9 @@ struct MissionDegradation {
   bool defer_reconstructions = false;  ///< no reconstructions after a payload (finish() does them)
   bool fewer_rht_iterations = false;   ///< scheduler.degraded_rht_iterations triplets per circle
   bool skip_canopy_hulls = false;      ///< no crown points collected, crown traits stay empty
+  /// Reconstructions after a payload stop once they have taken this long (at least one is done);
+  /// the trees left wait for the next payload or finish(). 0 = no limit.
+  double reconstruction_budget_s = 0.0;
 };
 
 /// One processed payload as the Tree Manager received it: what the tree store keeps
@@ -147,6 +151,17 @@ class Mission {
   [[nodiscard]] const MissionCounters& counters() const { return counters_; }
   [[nodiscard]] const std::vector<PayloadTiming>& timings() const { return timings_; }
   [[nodiscard]] const AccumulatorStats& accumulator_stats() const { return accumulator_.stats(); }
+
+  /// One buffer that configure() sized, for the memory budget (rt/memory_budget.hpp).
+  struct BufferSize {
+    std::string name;
+    std::uint64_t bytes = 0;
+  };
+  /// What configure() sized, by stage: every fixed buffer at its capacity (with mlockall all of
+  /// it is resident; without, the pages a mission touches). Not in the list: the circle fitters
+  /// and the stem reconstructors' scratch (a few MB), and what grows with the map (the global
+  /// terrain's local models and grid, the tree results).
+  [[nodiscard]] std::vector<BufferSize> buffer_sizes() const;
   /// Warnings for the operator (held/skipped payloads, errors), oldest first.
   [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
   /// Whether the tree goes into the tree list: its DBH estimate (the larger of the reconstructed
@@ -218,6 +233,7 @@ class Mission {
   PayloadObserver payload_observer_;
   // Reconstruction scratch, sized at configure().
   FixedVector<Point3d> cluster_scratch_;
+  bool capacity_warned_ = false;  ///< the tree database's capacity warning was given
   std::vector<std::vector<Point3f>> tree_clusters_;
 };
 

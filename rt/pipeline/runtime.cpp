@@ -88,22 +88,21 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
               std::uint64_t{m.graph_slots + 1} * m.max_keyframes * sizeof(StampedPose));
   budget_.add("rings", sizeof(Rings));
   const MethodConfig& method = config.method;
-  // Mission's own buffers (sized in Mission::configure): an estimate from the capacities - the
-  // payload point buffers (voxel sink x2, accumulator, segmenter), the stored clusters, the
-  // terrain grid and the reconstruction scratch.
-  budget_.add("mission payload buffers (estimate: 4 x " +
-                  std::to_string(method.payload.max_points) + " points x 12 B)",
-              4ULL * method.payload.max_points * sizeof(Point3f));
-  budget_.add("mission reconstruction scratch (1e6 points x 24 B)", 1'000'000ULL * 24);
-  budget_.add("global terrain grid (estimate: " + std::to_string(method.global_terrain.max_cells) +
-                  " cells x 4 B)",
+  // The global terrain grid grows with the map, up to its cell capacity.
+  budget_.add("global terrain grid (up to global_terrain.max_cells = " +
+                  std::to_string(method.global_terrain.max_cells) + " x 4 B)",
               std::uint64_t{method.global_terrain.max_cells} * 4);
+  // First the runtime's own buffers, before any of them exists.
   if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
   if (m.scan_slots > 65'536 || m.graph_slots > 1024) {
     return fail(ErrorCode::kConfig, "memory.scan_slots <= 65536 and memory.graph_slots <= 1024");
   }
 
+  // Then Mission's, as its configure() sized them (its stages size themselves, so their exact
+  // figures exist only afterwards), before any thread starts or the runtime allocates.
   if (auto s = mission_.configure(config, options.mission); !s) return s;
+  for (const Mission::BufferSize& b : mission_.buffer_sizes()) budget_.add(b.name, b.bytes);
+  if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
   rings_ = std::make_unique<Rings>();
   scan_slots_ = std::vector<ScanSlot>(m.scan_slots);
   for (std::uint32_t i = 0; i < m.scan_slots; ++i) {
@@ -358,6 +357,8 @@ void Runtime::apply_degradation() {
   d.defer_reconstructions = ladder_->defer_reconstructions();
   d.fewer_rht_iterations = ladder_->fewer_rht_iterations();
   d.skip_canopy_hulls = ladder_->skip_canopy_hulls();
+  d.reconstruction_budget_s =
+      options_.lockstep ? 0.0 : config_.runtime.scheduler.reconstruction_budget_s;
   mission_.set_degradation(d);
 }
 
@@ -512,6 +513,7 @@ void Runtime::mission_main() {
     mission_warning_ = s.error().message;
   }
   Rings& rings = *rings_;
+  apply_degradation();  // the ladder at normal, and the reconstruction budget
   alloc_guard::enter_steady_state();
   Event e;
   for (;;) {

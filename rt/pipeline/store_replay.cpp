@@ -185,6 +185,7 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
   TreeManagerCapacity capacity;
   capacity.max_trees = m.tree_manager.max_trees;
   capacity.max_clusters = m.tree_manager.max_clusters;
+  capacity.max_cluster_points = m.tree_manager.max_cluster_points;
   if (auto s = trees_.configure(m.tree_manager, m.reconstruction, m.payload.range_crop_m, capacity);
       !s)
     return s;

@@ -95,6 +95,31 @@ TEST(Runtime, ConfigureFailsBeforeStartWhenTheBuffersExceedTheBudget) {
   EXPECT_NE(s.error().message.find("scan slots"), std::string::npos);
 }
 
+TEST(Runtime, TheBudgetCountsTheMissionsBuffersAsConfigured) {
+  SylvaConfig config;
+  config.runtime.memory.lock_memory = false;
+  config.runtime.memory.scan_slots = 4;  // the runtime's own buffers: about 100 MB
+  config.runtime.memory.memory_budget_mb = 300.0;
+  test::SyntheticSource source(1);
+  hal::ManualClock clock;
+  Runtime runtime;
+  const Status s = runtime.configure(config, {}, source, source, clock);
+  ASSERT_FALSE(s);  // the default payload and tree-database capacities need more than 300 MB
+  EXPECT_EQ(s.error().code, ErrorCode::kCapacity);
+  EXPECT_NE(s.error().message.find("payload segmenter (payload.max_points = 6000000"),
+            std::string::npos)
+      << s.error().message;
+  EXPECT_NE(s.error().message.find("tree database (tree_manager.max_cluster_points = 40000000"),
+            std::string::npos)
+      << s.error().message;
+  // Smaller capacities fit, and the items are reported.
+  config.method.payload.max_points = 1'000'000;
+  config.method.segmentation.max_band_points = 200'000;
+  config.method.tree_manager.max_cluster_points = 5'000'000;
+  Runtime smaller;
+  ASSERT_TRUE(smaller.configure(config, {}, source, source, clock));
+}
+
 TEST(LatencyRecorder, PercentilesAndNoAllocationWithinCapacity) {
   rt::LatencyRecorder recorder(1000);
   ASSERT_TRUE(alloc_guard::hooks_installed());

@@ -217,7 +217,13 @@ TEST_F(TreeManagerTest, CapacityIsReportedNotExceeded) {
   auto second = manager.add_cluster(cluster_of(1 * kS, pts, 5, 0, at(0, 0)), poses);
   ASSERT_FALSE(second);
   EXPECT_EQ(second.error().code, ErrorCode::kCapacity);
+  // The message names the keys to raise.
+  EXPECT_NE(second.error().message.find("tree_manager.max_clusters"), std::string::npos);
+  EXPECT_NE(second.error().message.find("max_cluster_points = 1000"), std::string::npos)
+      << second.error().message;
   EXPECT_EQ(manager.stats().clusters_rejected_capacity, 1u);
+  EXPECT_EQ(manager.stored_points(), pts.size());
+  EXPECT_EQ(manager.point_capacity(), 1000u);
 }
 
 }  // namespace

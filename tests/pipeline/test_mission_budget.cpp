@@ -1,0 +1,80 @@
+// Mission's reconstruction budget (MissionDegradation::reconstruction_budget_s): after a payload,
+// reconstructions stop once the budget is spent (the tree in hand is finished), the cut is
+// counted, and the trees left are reconstructed by the next call (here: finish()).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "rt/pipeline/mission.hpp"
+#include "tests/segmentation/synthetic_payload.hpp"
+
+namespace sylva {
+namespace {
+
+/// A static payload of 15 synthetic stems and a sensor path circling them at 12 m (one sample per
+/// metre), so every stem is covered after the one payload (>= 10 m away, >= pi of angle).
+struct CoveredPayload {
+  synth::SyntheticPayload payload = synth::make_synthetic_payload(synth::SyntheticSceneOptions{});
+  std::vector<Point3f> path;
+  CoveredPayload() {
+    for (int i = 0; i < 76; ++i) {
+      const double a = 2.0 * std::numbers::pi * i / 76.0;
+      path.push_back(
+          {static_cast<float>(12.0 * std::cos(a)), static_cast<float>(12.0 * std::sin(a)), 0.0f});
+    }
+  }
+};
+
+std::uint32_t reconstructed_count(const Mission& mission) {
+  std::uint32_t n = 0;
+  for (const TreeResult& r : mission.results()) n += r.reconstructed ? 1 : 0;
+  return n;
+}
+
+TEST(MissionBudget, ReconstructionsStopAtTheBudgetAndTheRestFollow) {
+  const CoveredPayload scene;
+  SylvaConfig config;
+  config.method.payload.max_points = static_cast<std::uint32_t>(scene.payload.points_sensor.size());
+  config.method.tree_manager.max_cluster_points = 2'000'000;
+
+  // No budget: every covered stem is reconstructed right after the payload.
+  Mission unlimited;
+  ASSERT_TRUE(unlimited.configure(config));
+  unlimited.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
+                                   scene.path);
+  ASSERT_EQ(unlimited.timings().size(), 1u);
+  const std::uint32_t all = unlimited.timings().back().reconstructions;
+  ASSERT_GE(all, 10u) << "the synthetic stems should all be covered";
+  EXPECT_EQ(unlimited.counters().reconstruction_budget_cuts, 0u);
+
+  // A budget that the first reconstruction already spends: one tree after the payload, one cut.
+  Mission budgeted;
+  ASSERT_TRUE(budgeted.configure(config));
+  MissionDegradation d;
+  d.reconstruction_budget_s = 1e-9;
+  budgeted.set_degradation(d);
+  budgeted.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
+                                  scene.path);
+  EXPECT_EQ(budgeted.timings().back().reconstructions, 1u);
+  EXPECT_EQ(budgeted.counters().reconstruction_budget_cuts, 1u);
+  EXPECT_EQ(reconstructed_count(budgeted), 1u);
+  // The rest at the end, at full quality: the same trees as without the budget.
+  budgeted.set_degradation({});
+  budgeted.finish();
+  unlimited.finish();
+  EXPECT_EQ(reconstructed_count(budgeted), reconstructed_count(unlimited));
+  ASSERT_EQ(budgeted.results().size(), unlimited.results().size());
+  for (std::size_t t = 0; t < unlimited.results().size(); ++t) {
+    const TreeResult& a = budgeted.results()[t];
+    const TreeResult& b = unlimited.results()[t];
+    EXPECT_EQ(a.reconstructed, b.reconstructed) << "tree " << t;
+    if (a.traits.has_dbh && b.traits.has_dbh) {
+      EXPECT_DOUBLE_EQ(a.traits.dbh_m, b.traits.dbh_m) << "tree " << t;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace sylva
