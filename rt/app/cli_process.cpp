@@ -100,10 +100,11 @@ int run_process(const ProcessArgs& args) {
   MissionOptions options;
   options.realign_on_pose_graph = !args.no_realign;
   options.use_pose_graph = !args.odometry_only;
-  options.reconstruct_all_at_end = args.reconstruct_all || !args.covered_only ||
-                                   (!args.cloud.empty() && args.trajectory.empty());
-  // A cloud without a trajectory is one static scan: its points are not range-cropped.
-  options.uncropped_payloads = !args.cloud.empty() && args.trajectory.empty();
+  // A cloud without a trajectory is one static scan: no path (so no coverage), and its points are
+  // not range-cropped.
+  const bool static_scan = !args.cloud.empty() && args.trajectory.empty();
+  options.reconstruct_all_at_end = args.reconstruct_all || !args.covered_only || static_scan;
+  options.uncropped_payloads = static_scan;
   Mission mission;
   if (auto s = mission.configure(*config, options); !s) {
     std::cerr << "sylva process: " << s.error().describe() << "\n";
