@@ -125,6 +125,11 @@ struct ReconstructionConfig {
   /// axis. Slopes are clamped to this lean. 0 = off: windows around the last circle, horizontal
   /// slices (the paper).
   double max_lean_deg = 20.0;
+  /// Capacities (not in the paper). The points of one tree's clusters the reconstruction takes
+  /// (in the map frame, 12 B each); a cluster that does not fit is left out and counted.
+  std::uint32_t max_tree_points = 3'000'000;
+  /// Trees whose stem curves have room from the start (4 KiB each); more still get theirs.
+  std::uint32_t reserved_curve_trees = 2048;
 };
 
 /// Sec. III-D, the Tree Manager.
@@ -149,6 +154,10 @@ struct TreeManagerConfig {
 struct GlobalTerrainConfig {
   double grid_resolution_m = 0.25;
   std::uint32_t max_cells = 16'000'000;
+  /// Local terrains (one per payload) the blend keeps room for from the start, each of the
+  /// cloth's size: about 1 h of walking at 20 m per payload. A longer mission still keeps every
+  /// one; its storage then grows (counted as steady-state allocations).
+  std::uint32_t max_local_terrains = 256;
   /// Factor on the Eq. 2 weight of a local node without ground points under it (the cloth only
   /// bridges a gap there). The paper weights every node alike, i.e. 1.
   double unsupported_node_weight = 0.01;

@@ -53,6 +53,9 @@ struct MemoryConfig {
   bool lock_memory = true;               ///< mlockall + pre-faulting at start-up
   std::uint32_t graph_slots = 4;         ///< pose-graph updates buffered between ingest and mission
   std::uint32_t max_keyframes = 16'384;  ///< keyframes of one pose-graph update
+  /// Odometry samples the mission's pose view keeps (at 20 Hz): 2 h of walking reserved at
+  /// start-up; a longer mission still keeps every one, its storage then grows.
+  std::uint32_t max_pose_samples = 144'000;
 };
 
 /// Where the daemon's data comes from; the live back-ends are the drivers' (issue 7).
@@ -75,8 +78,8 @@ struct BudgetConfig {
   double peak_rss_mb = 512.0;
   std::int64_t max_deadline_misses = 0;
   std::int64_t max_dropped_scans = 0;
-  std::int64_t max_ingest_allocations = 0;     ///< steady-state allocations of the ingest thread
-  std::int64_t max_pipeline_allocations = -1;  ///< of the mission thread (Mission still allocates)
+  std::int64_t max_ingest_allocations = 0;    ///< steady-state allocations of the ingest thread
+  std::int64_t max_pipeline_allocations = 0;  ///< of the mission thread (Embree's own apart)
 };
 
 /// Threads of the pipeline (priorities for SCHED_FIFO where permitted).

@@ -26,8 +26,26 @@ void leave_steady_state() noexcept;
 /// True when the replacement allocation functions are linked into this program.
 [[nodiscard]] bool hooks_installed() noexcept;
 
+/// Allocations a steady-state thread made inside a LibraryScope (a third-party library's own
+/// allocator, e.g. Embree's BVH builds, whose memory is bounded through its memory monitor):
+/// counted apart from steady_state_allocations(), not in it.
+[[nodiscard]] std::uint64_t library_allocations() noexcept;
+[[nodiscard]] std::uint64_t this_thread_library_allocations() noexcept;
+
 /// Called by the hooks on every allocation; public only so the hooks can reach it.
 void note_allocation() noexcept;
+
+/// RAII: the calling thread's allocations inside are a library's own (see library_allocations).
+class LibraryScope {
+ public:
+  LibraryScope() noexcept;
+  ~LibraryScope();
+  LibraryScope(const LibraryScope&) = delete;
+  LibraryScope& operator=(const LibraryScope&) = delete;
+
+ private:
+  bool was_inside_;
+};
 
 /// RAII: marks the calling thread steady-state for its lifetime.
 class SteadyStateScope {

@@ -31,18 +31,25 @@ void PoseGraphView::append(const StampedPose& keyframe) {
   keyframes_.push_back(keyframe);
 }
 
+void PoseGraphView::reserve(std::size_t keyframes) { keyframes_.reserve(keyframes); }
+
 std::optional<Pose> PoseGraphView::pose_at(StampNs stamp_ns, StampNs tolerance_ns) const {
-  if (keyframes_.empty()) return std::nullopt;
-  if (stamp_ns <= keyframes_.front().stamp_ns) {
-    if (keyframes_.front().stamp_ns - stamp_ns > tolerance_ns) return std::nullopt;
-    return keyframes_.front().pose;
+  return pose_in(keyframes_, stamp_ns, tolerance_ns);
+}
+
+std::optional<Pose> PoseGraphView::pose_in(std::span<const StampedPose> keyframes, StampNs stamp_ns,
+                                           StampNs tolerance_ns) {
+  if (keyframes.empty()) return std::nullopt;
+  if (stamp_ns <= keyframes.front().stamp_ns) {
+    if (keyframes.front().stamp_ns - stamp_ns > tolerance_ns) return std::nullopt;
+    return keyframes.front().pose;
   }
-  if (stamp_ns >= keyframes_.back().stamp_ns) {
-    if (stamp_ns - keyframes_.back().stamp_ns > tolerance_ns) return std::nullopt;
-    return keyframes_.back().pose;
+  if (stamp_ns >= keyframes.back().stamp_ns) {
+    if (stamp_ns - keyframes.back().stamp_ns > tolerance_ns) return std::nullopt;
+    return keyframes.back().pose;
   }
   const auto upper =
-      std::upper_bound(keyframes_.begin(), keyframes_.end(), StampedPose{stamp_ns, {}}, by_stamp);
+      std::upper_bound(keyframes.begin(), keyframes.end(), StampedPose{stamp_ns, {}}, by_stamp);
   const StampedPose& b = *upper;
   const StampedPose& a = *(upper - 1);
   return interpolate(a, b, stamp_ns);

@@ -26,16 +26,22 @@ class PoseGraphView {
   void update(std::uint64_t version, std::span<const StampedPose> keyframes);
   /// Adds a keyframe at the end (odometry-only operation between pose-graph updates).
   void append(const StampedPose& keyframe);
+  /// Room for this many keyframes, so that update() and append() within it do not allocate.
+  void reserve(std::size_t keyframes);
 
   [[nodiscard]] std::uint64_t version() const { return version_; }
   [[nodiscard]] bool empty() const { return keyframes_.empty(); }
   [[nodiscard]] std::span<const StampedPose> keyframes() const { return keyframes_; }
+  [[nodiscard]] std::size_t capacity() const { return keyframes_.capacity(); }
   [[nodiscard]] StampNs first_stamp_ns() const { return keyframes_.front().stamp_ns; }
   [[nodiscard]] StampNs last_stamp_ns() const { return keyframes_.back().stamp_ns; }
 
   /// T_map_sensor at `stamp_ns`, interpolated between keyframes; nullopt outside
   /// [first - tolerance, last + tolerance] (then the nearest keyframe is used inside tolerance).
   [[nodiscard]] std::optional<Pose> pose_at(StampNs stamp_ns, StampNs tolerance_ns = 0) const;
+  /// pose_at() over any sorted keyframes, without copying them into a view.
+  [[nodiscard]] static std::optional<Pose> pose_in(std::span<const StampedPose> keyframes,
+                                                   StampNs stamp_ns, StampNs tolerance_ns = 0);
 
  private:
   std::uint64_t version_ = 0;

@@ -112,6 +112,9 @@ class PayloadSegmenter {
   /// (a few MB per lane) are not counted.
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept;
 
+  /// Nodes of the largest cloth (local terrain) configure() sized for.
+  [[nodiscard]] std::size_t max_cloth_nodes() const noexcept { return csf_.max_cells(); }
+
   /// The clusters of the last process(), fittest first.
   [[nodiscard]] std::span<const SegmentedCluster> clusters() const { return clusters_.span(); }
   /// Their points, sensor frame, concatenated in cluster order.

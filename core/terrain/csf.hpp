@@ -88,6 +88,8 @@ class Csf {
   Result<CsfResult> process(std::span<const Point3f> cloud, const CsfShouldStop& should_stop = {});
 
   [[nodiscard]] const TerrainConfig& config() const noexcept { return config_; }
+  /// Nodes of the largest cloth configure() sized for.
+  [[nodiscard]] std::uint32_t max_cells() const noexcept { return max_cells_; }
   /// The bytes configure() sized (for the memory budget).
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
     return sylva::buffer_bytes_of(labels_, ihv_, z_, z_old_, movable_, column_nearest_,

@@ -128,6 +128,10 @@ class TreeManager {
   /// (resized to the cluster's point count; `out` must have the capacity). False without a pose.
   bool cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
                           FixedVector<Point3d>& out) const;
+  /// The same points rounded to float, appended to `out`; false (and `out` as it was) without a
+  /// pose or when they do not fit in its capacity.
+  bool append_cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
+                                 FixedVector<Point3f>& out) const;
 
  private:
   struct StoredCluster {

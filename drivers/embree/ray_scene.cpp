@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "core/base/alloc_guard.hpp"
+
 namespace sylva {
 
 struct RayScene::Impl {
@@ -17,10 +19,15 @@ struct RayScene::Impl {
   // Embree reports errors through a callback; the last one is kept for the next Status.
   std::mutex error_mutex;
   std::string last_error;
-  std::vector<bool> attached;  // by geometry id
+  std::vector<bool> attached;              // by geometry id
+  std::vector<std::size_t> vertex_counts;  // by geometry id
 };
 
 namespace {
+// Mesh slots reserved at creation (one per local terrain of a mission, one per stem in the
+// simulator's world) so that adding a mesh does not grow sylva's own bookkeeping.
+constexpr std::size_t kReservedMeshes = 4096;
+
 void embree_error(void* user, RTCError code, const char* message) {
   auto* impl = static_cast<RayScene::Impl*>(user);
   std::lock_guard lock(impl->error_mutex);
@@ -59,6 +66,8 @@ bool monitor_trampoline(void* user, ssize_t bytes, bool post) {
 Result<std::unique_ptr<RayScene>> RayScene::create(const RaySceneOptions& options) {
   std::unique_ptr<RayScene> self(new RayScene());
   self->impl_ = std::make_unique<Impl>();
+  self->impl_->attached.reserve(kReservedMeshes);
+  self->impl_->vertex_counts.reserve(kReservedMeshes);
   self->memory_limit_bytes_ = options.memory_limit_bytes;
   const std::string config =
       options.threads > 0 ? "threads=" + std::to_string(options.threads) : "";
@@ -96,27 +105,58 @@ Result<std::uint32_t> RayScene::add_mesh(std::span<const float> xyz,
                                                    std::to_string(vertex_count));
     }
   }
-  RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  if (geometry == nullptr) return fail(ErrorCode::kCapacity, take_error(*impl_));
-  // Embree reads vertex buffers with 16-byte loads: one spare float at the end.
-  auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-      geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), vertex_count + 1));
-  auto* indices = static_cast<std::uint32_t*>(
-      rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                              3 * sizeof(std::uint32_t), triangles.size() / 3));
-  if (vertices == nullptr || indices == nullptr) {
+  unsigned id = RTC_INVALID_GEOMETRY_ID;
+  {
+    alloc_guard::LibraryScope embree;
+    RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    if (geometry == nullptr) return fail(ErrorCode::kCapacity, take_error(*impl_));
+    // Embree reads vertex buffers with 16-byte loads: one spare float at the end.
+    auto* vertices = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                3 * sizeof(float), vertex_count + 1));
+    auto* indices = static_cast<std::uint32_t*>(
+        rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                3 * sizeof(std::uint32_t), triangles.size() / 3));
+    if (vertices == nullptr || indices == nullptr) {
+      rtcReleaseGeometry(geometry);
+      return fail(ErrorCode::kCapacity, take_error(*impl_));
+    }
+    std::memcpy(vertices, xyz.data(), xyz.size_bytes());
+    std::memcpy(indices, triangles.data(), triangles.size_bytes());
+    rtcCommitGeometry(geometry);
+    id = rtcAttachGeometry(impl_->scene, geometry);
     rtcReleaseGeometry(geometry);
-    return fail(ErrorCode::kCapacity, take_error(*impl_));
   }
-  std::memcpy(vertices, xyz.data(), xyz.size_bytes());
-  std::memcpy(indices, triangles.data(), triangles.size_bytes());
-  rtcCommitGeometry(geometry);
-  const unsigned id = rtcAttachGeometry(impl_->scene, geometry);
-  rtcReleaseGeometry(geometry);
   if (id == RTC_INVALID_GEOMETRY_ID) return fail(ErrorCode::kCapacity, take_error(*impl_));
-  if (impl_->attached.size() <= id) impl_->attached.resize(id + 1, false);
+  if (impl_->attached.size() <= id) {  // grows past the reserve only beyond kReservedMeshes
+    impl_->attached.resize(id + 1, false);
+    impl_->vertex_counts.resize(id + 1, 0);
+  }
   impl_->attached[id] = true;
+  impl_->vertex_counts[id] = vertex_count;
   return static_cast<std::uint32_t>(id);
+}
+
+Status RayScene::update_mesh_vertices(std::uint32_t geometry_id, std::span<const float> xyz) {
+  if (geometry_id >= impl_->attached.size() || !impl_->attached[geometry_id]) {
+    return fail(ErrorCode::kNotFound,
+                "RayScene::update_mesh_vertices: no mesh " + std::to_string(geometry_id));
+  }
+  if (xyz.size() != 3 * impl_->vertex_counts[geometry_id]) {
+    return fail(ErrorCode::kInvalidArgument,
+                "RayScene::update_mesh_vertices: mesh " + std::to_string(geometry_id) + " has " +
+                    std::to_string(impl_->vertex_counts[geometry_id]) + " vertices, given " +
+                    std::to_string(xyz.size() / 3));
+  }
+  alloc_guard::LibraryScope embree;
+  RTCGeometry geometry = rtcGetGeometry(impl_->scene, geometry_id);
+  auto* vertices =
+      static_cast<float*>(rtcGetGeometryBufferData(geometry, RTC_BUFFER_TYPE_VERTEX, 0));
+  if (vertices == nullptr) return fail(ErrorCode::kInternal, take_error(*impl_));
+  std::memcpy(vertices, xyz.data(), xyz.size_bytes());
+  rtcUpdateGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0);
+  rtcCommitGeometry(geometry);
+  return {};
 }
 
 Status RayScene::remove_mesh(std::uint32_t geometry_id) {
@@ -124,12 +164,14 @@ Status RayScene::remove_mesh(std::uint32_t geometry_id) {
     return fail(ErrorCode::kNotFound,
                 "RayScene::remove_mesh: no mesh " + std::to_string(geometry_id));
   }
+  alloc_guard::LibraryScope embree;
   rtcDetachGeometry(impl_->scene, geometry_id);
   impl_->attached[geometry_id] = false;
   return {};
 }
 
 Status RayScene::commit() {
+  alloc_guard::LibraryScope embree;  // the BVH build
   rtcCommitScene(impl_->scene);
   if (rtcGetDeviceError(impl_->device) != RTC_ERROR_NONE)
     return fail(ErrorCode::kCapacity, take_error(*impl_));

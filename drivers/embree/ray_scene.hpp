@@ -3,7 +3,9 @@
 // Used by the simulator (casting the sensor's beams into the forest) and by the global terrain
 // (vertical rays against local terrain meshes). Only ray_scene.cpp includes Embree, so an upgrade
 // to Embree 4 touches one file. Embree's own allocations are reported through its memory monitor
-// and refused beyond `memory_limit_bytes`, so they count against sylva's memory budget.
+// and refused beyond `memory_limit_bytes`, so they count against sylva's memory budget; the
+// allocation guard counts the heap allocations Embree makes on a steady-state thread apart
+// (alloc_guard::LibraryScope around every Embree call that may allocate).
 // Thread-safety: add/remove/commit from one thread; cast() from any number of threads after
 // commit().
 #pragma once
@@ -50,6 +52,9 @@ class RayScene {
   /// Adds a triangle mesh: xyz holds 3 floats per vertex, triangles 3 vertex indices each.
   Result<std::uint32_t> add_mesh(std::span<const float> xyz,
                                  std::span<const std::uint32_t> triangles);
+  /// Moves the vertices of a mesh added earlier (same vertex count, same triangles): Embree's
+  /// buffer is rewritten in place, so re-posing a mesh allocates nothing of sylva's.
+  Status update_mesh_vertices(std::uint32_t geometry_id, std::span<const float> xyz);
   /// Removes a mesh added earlier.
   Status remove_mesh(std::uint32_t geometry_id);
   /// Builds the acceleration structure; needed after add/remove before cast().

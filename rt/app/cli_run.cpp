@@ -532,6 +532,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ",\n  \"allocations\": {\"hooks_installed\": " << (r.allocation_hooks ? "true" : "false")
     << ", \"ingest_steady_state\": " << r.ingest_allocations
     << ", \"pipeline_steady_state\": " << r.pipeline_allocations
+    << ", \"embree_steady_state\": " << r.embree_allocations
     << ", \"finish\": " << r.finish_allocations << "},\n  \"checks\": [";
   for (std::size_t i = 0; i < checks.size(); ++i) {
     j << (i ? ", " : "") << "{\"name\": \"" << checks[i].name
@@ -575,7 +576,8 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
     << r.event_ring_high_water << "/" << Runtime::kEventRingSlots << ", scan slots "
     << r.scan_slots_high_water << ". Steady-state "
     << "allocations: ingest " << r.ingest_allocations << ", mission thread "
-    << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)") << ".\n\n";
+    << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)") << " (and "
+    << r.embree_allocations << " inside Embree's BVH builds, under its memory monitor).\n\n";
   if (!checks.empty()) {
     m << "| budget | value | limit | |\n|---|---|---|---|\n";
     for (const Check& c : checks) {

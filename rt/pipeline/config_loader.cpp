@@ -437,6 +437,12 @@ const std::vector<Field>& schema() {
                      0.0, 45.0,
                      "slice tracking follows the stem axis up to this lean (paper: 0, vertical "
                      "windows and slices)"));
+    s.push_back(integer("reconstruction", "max_tree_points",
+                        SYLVA_AT(method.reconstruction.max_tree_points), 1000, 1'000'000'000,
+                        "points of one tree's clusters a reconstruction takes (12 B each)"));
+    s.push_back(integer("reconstruction", "reserved_curve_trees",
+                        SYLVA_AT(method.reconstruction.reserved_curve_trees), 1, 10'000'000,
+                        "trees whose stem curves have room from the start (4 KiB each)"));
     // [tree_manager] Sec. III-D
     s.push_back(real("tree_manager", "association_radius_m",
                      SYLVA_AT(method.tree_manager.association_radius_m), 0.01, 10.0,
@@ -463,6 +469,9 @@ const std::vector<Field>& schema() {
                      "spacing of the vertical rays of the global terrain"));
     s.push_back(integer("global_terrain", "max_cells", SYLVA_AT(method.global_terrain.max_cells), 1,
                         1'000'000'000, "capacity of the global terrain grid"));
+    s.push_back(integer("global_terrain", "max_local_terrains",
+                        SYLVA_AT(method.global_terrain.max_local_terrains), 1, 1'000'000,
+                        "local terrains (payloads) reserved for at start-up"));
     s.push_back(real("global_terrain", "unsupported_node_weight",
                      SYLVA_AT(method.global_terrain.unsupported_node_weight), 0.0, 1.0,
                      "weight factor of a local node with no ground points (paper: 1)"));
@@ -520,6 +529,8 @@ const std::vector<Field>& schema() {
                         "mlockall and pre-fault at start-up"));
     s.push_back(integer("memory", "graph_slots", SYLVA_AT(runtime.memory.graph_slots), 1, 1024,
                         "pose-graph updates buffered between ingest and mission"));
+    s.push_back(integer("memory", "max_pose_samples", SYLVA_AT(runtime.memory.max_pose_samples), 16,
+                        100'000'000, "odometry samples (20 Hz) the pose view reserves"));
     s.push_back(integer("memory", "max_keyframes", SYLVA_AT(runtime.memory.max_keyframes), 16,
                         10'000'000, "keyframes of one pose-graph update"));
     // [sources]

@@ -110,7 +110,16 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
           std::to_string(m.tree_manager.max_cluster_points) +
           ", max_clusters = " + std::to_string(m.tree_manager.max_clusters) + ")",
       tree_manager_.buffer_bytes());
-  add("reconstruction cluster scratch", sylva::buffer_bytes(cluster_scratch_));
+  add("global terrain (global_terrain.max_cells = " + std::to_string(m.global_terrain.max_cells) +
+          ", max_local_terrains = " + std::to_string(m.global_terrain.max_local_terrains) + ")",
+      terrain_.buffer_bytes());
+  add("reconstruction: one tree's points (reconstruction.max_tree_points = " +
+          std::to_string(m.reconstruction.max_tree_points) + ") and the stem curves",
+      sylva::buffer_bytes_of(tree_points_, tree_spans_, results_) + curves_.buffer_bytes());
+  add("pose view (memory.max_pose_samples = " +
+          std::to_string(config_.runtime.memory.max_pose_samples) + ")",
+      sylva::buffer_bytes_of(odometry_, keyframes_, corrections_, view_) +
+          std::uint64_t{poses_.capacity()} * sizeof(StampedPose));
   return sizes;
 }
 
@@ -143,7 +152,9 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
       !s) {
     return s;
   }
-  if (auto s = terrain_.configure(m.global_terrain, 512LL << 20); !s) return s;
+  // A static scan's cloth is sized for its whole extent: nothing is reserved for it then.
+  const std::size_t local_nodes = options.uncropped_payloads ? 0 : segmenter_.max_cloth_nodes();
+  if (auto s = terrain_.configure(m.global_terrain, 512LL << 20, local_nodes); !s) return s;
   StemCapacity stem_capacity;
   fitter_ = make_circle_fitter(m.reconstruction.fitter, m.rht, stem_capacity.max_slice_points);
   reconstructor_ =
@@ -159,17 +170,32 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
         std::make_unique<StemReconstructor>(no_canopy, m.segmentation, stem_capacity);
     degradation_ = {};
   }
-  cluster_scratch_.allocate(1'000'000);
+  tree_points_.allocate(m.reconstruction.max_tree_points);
+  tree_spans_.allocate(stem_capacity.max_clusters + 1);  // one more still fails as too many
+  curves_.configure(stem_capacity.max_slices, m.reconstruction.reserved_curve_trees,
+                    m.tree_manager.max_trees);
+  const std::size_t pose_samples = config.runtime.memory.max_pose_samples;
+  const std::size_t keyframes = config.runtime.memory.max_keyframes;
   odometry_.clear();
+  odometry_.reserve(pose_samples);
   keyframes_.clear();
+  keyframes_.reserve(keyframes);
+  corrections_.clear();
+  corrections_.reserve(keyframes);
+  view_.clear();
+  view_.reserve(pose_samples + keyframes);
   held_.clear();
   results_.clear();
+  results_.reserve(m.tree_manager.max_trees);
   timings_.clear();
+  timings_.reserve(TreeManagerCapacity{}.max_payloads);
   warnings_.clear();
   capacity_warned_ = false;
+  tree_points_warned_ = false;
   counters_ = {};
   graph_version_ = 0;
   poses_ = PoseGraphView{};
+  poses_.reserve(pose_samples + keyframes);
   resume_after_ns_ = std::numeric_limits<StampNs>::min();
   correction_pending_ = false;
   return {};
@@ -188,35 +214,35 @@ void Mission::rebuild_pose_view() {
   // a metre at 20 m. After the last keyframe its correction holds. Without odometry (a resumed
   // mission before it ties, registered payloads) the keyframes are the view.
   correction_ = Eigen::Isometry3d::Identity();
-  std::vector<StampedPose> corrections;  // T_map_odom at each keyframe with odometry there
-  PoseGraphView odometry_view(0, odometry_);
+  corrections_.clear();  // T_map_odom at each keyframe with odometry there
   for (const StampedPose& k : keyframes_) {
-    if (const auto odom_at_kf = odometry_view.pose_at(k.stamp_ns, 1'000'000'000)) {
-      corrections.push_back(
+    if (const auto odom_at_kf = PoseGraphView::pose_in(odometry_, k.stamp_ns, 1'000'000'000)) {
+      corrections_.push_back(
           {k.stamp_ns, from_isometry(to_isometry(k.pose) * to_isometry(*odom_at_kf).inverse())});
     }
   }
-  std::vector<StampedPose> view;
-  if (corrections.empty()) {
-    view = keyframes_;
-    const StampNs after = view.empty() ? std::numeric_limits<StampNs>::min() : view.back().stamp_ns;
+  view_.clear();
+  if (corrections_.empty()) {
+    view_.assign(keyframes_.begin(), keyframes_.end());
+    const StampNs after =
+        view_.empty() ? std::numeric_limits<StampNs>::min() : view_.back().stamp_ns;
     for (const StampedPose& o : odometry_) {
-      if (o.stamp_ns > after) view.push_back(o);
+      if (o.stamp_ns > after) view_.push_back(o);
     }
-    poses_.update(graph_version_, view);
+    poses_.update(graph_version_, view_);
     return;
   }
-  correction_ = to_isometry(corrections.back().pose);
+  correction_ = to_isometry(corrections_.back().pose);
   // Keyframes older than the odometry (restored ones) stay as they are.
   for (const StampedPose& k : keyframes_) {
-    if (k.stamp_ns < odometry_.front().stamp_ns) view.push_back(k);
+    if (k.stamp_ns < odometry_.front().stamp_ns) view_.push_back(k);
   }
-  const PoseGraphView correction_view(0, corrections);
   for (const StampedPose& o : odometry_) {
-    const auto c = correction_view.pose_at(o.stamp_ns, std::numeric_limits<StampNs>::max());
-    view.push_back({o.stamp_ns, from_isometry(to_isometry(*c) * to_isometry(o.pose))});
+    const auto c =
+        PoseGraphView::pose_in(corrections_, o.stamp_ns, std::numeric_limits<StampNs>::max());
+    view_.push_back({o.stamp_ns, from_isometry(to_isometry(*c) * to_isometry(o.pose))});
   }
-  poses_.update(graph_version_, view);
+  poses_.update(graph_version_, view_);
 }
 
 void Mission::add_odometry(const StampedPose& pose) {
@@ -418,20 +444,30 @@ std::uint32_t Mission::reconstruct_ready(bool all) {
 }
 
 bool Mission::reconstruct_tree(std::uint32_t tree_id) {
-  tree_clusters_.clear();
+  tree_points_.clear();
+  tree_spans_.clear();
+  bool left_out = false;
   tree_manager_.for_each_cluster(tree_id, [&](std::uint32_t cluster, StampNs, std::uint32_t count) {
-    if (count > cluster_scratch_.capacity()) return;
-    if (!tree_manager_.cluster_points_map(cluster, poses_, cluster_scratch_)) return;
-    std::vector<Point3f> points;
-    points.reserve(cluster_scratch_.size());
-    for (const Point3d& p : cluster_scratch_) {
-      points.push_back(
-          {static_cast<float>(p.x_m), static_cast<float>(p.y_m), static_cast<float>(p.z_m)});
+    if (tree_spans_.size() == tree_spans_.capacity()) return;  // too many: fails as such below
+    const std::size_t first = tree_points_.size();
+    if (tree_points_.capacity() - first < count) {
+      left_out = true;
+      ++counters_.clusters_left_out;
+      return;
     }
-    tree_clusters_.push_back(std::move(points));
+    if (!tree_manager_.append_cluster_points_map(cluster, poses_, tree_points_)) return;
+    (void)tree_spans_.try_push_back(
+        std::span<const Point3f>(tree_points_.data() + first, tree_points_.size() - first));
   });
-  std::vector<std::span<const Point3f>> spans;
-  for (const auto& c : tree_clusters_) spans.emplace_back(c);
+  if (left_out && !tree_points_warned_) {
+    tree_points_warned_ = true;
+    warn("tree " + std::to_string(tree_id) + ": its clusters hold more than " +
+         "reconstruction.max_tree_points = " +
+         std::to_string(config_.method.reconstruction.max_tree_points) +
+         " points; the clusters beyond are left out of its reconstruction and counted "
+         "(clusters_left_out)");
+  }
+  const std::span<const std::span<const Point3f>> spans = tree_spans_.span();
   CircleFitter& fitter = degradation_.fewer_rht_iterations ? *degraded_fitter_ : *fitter_;
   StemReconstructor& reconstructor =
       degradation_.skip_canopy_hulls ? *no_canopy_reconstructor_ : *reconstructor_;
@@ -455,7 +491,7 @@ bool Mission::reconstruct_tree(std::uint32_t tree_id) {
   ++counters_.reconstructions;
   result.reconstructed = true;
   result.traits = reconstructor.traits();
-  result.curve.assign(reconstructor.curve().begin(), reconstructor.curve().end());
+  result.curve = curves_.store(tree_id, reconstructor.curve());
   return true;
 }
 
@@ -553,7 +589,8 @@ Status Mission::write_timings(const std::string& directory) const {
           << ", \"payloads_restored\": " << c.payloads_restored
           << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed
           << ", \"band_points_thinned\": " << c.band_points_thinned
-          << ", \"reconstruction_budget_cuts\": " << c.reconstruction_budget_cuts << "}\n}\n";
+          << ", \"reconstruction_budget_cuts\": " << c.reconstruction_budget_cuts
+          << ", \"clusters_left_out\": " << c.clusters_left_out << "}\n}\n";
   return write_atomically(directory + "/timings.json", timings.str());
 }
 

@@ -13,6 +13,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,7 @@
 #include "drivers/store/tree_store.hpp"
 #include "rt/pipeline/config_loader.hpp"
 #include "rt/pipeline/global_terrain.hpp"
+#include "rt/pipeline/stem_curve_slots.hpp"
 #include "rt/task_pool.hpp"
 
 namespace sylva {
@@ -34,7 +36,7 @@ namespace sylva {
 struct TreeResult {
   bool reconstructed = false;
   TreeTraits traits{};
-  std::vector<StemCurveRow> curve;
+  std::span<const StemCurveRow> curve;  ///< in the owner's StemCurveSlots, valid for its mission
   double coverage_deg = 0.0;
 };
 
@@ -76,6 +78,8 @@ struct MissionCounters {
   std::uint64_t scans_skipped_resumed = 0;  ///< scans a resumed mission had already processed
   std::uint64_t band_points_thinned = 0;    ///< left out of bands over segmentation.max_band_points
   std::uint64_t reconstruction_budget_cuts = 0;  ///< payloads whose reconstructions hit the budget
+  /// Clusters left out of a reconstruction: over reconstruction.max_tree_points.
+  std::uint64_t clusters_left_out = 0;
 };
 
 struct MissionOptions {
@@ -231,10 +235,15 @@ class Mission {
   std::vector<std::string> warnings_;
   MissionCounters counters_{};
   PayloadObserver payload_observer_;
-  // Reconstruction scratch, sized at configure().
-  FixedVector<Point3d> cluster_scratch_;
+  // Reconstruction scratch, sized at configure(): one tree's clusters in the map frame.
+  FixedVector<Point3f> tree_points_;
+  FixedVector<std::span<const Point3f>> tree_spans_;
+  StemCurveSlots curves_;
+  // Pose-view scratch (rebuild_pose_view), reserved at configure().
+  std::vector<StampedPose> corrections_;
+  std::vector<StampedPose> view_;
   bool capacity_warned_ = false;  ///< the tree database's capacity warning was given
-  std::vector<std::vector<Point3f>> tree_clusters_;
+  bool tree_points_warned_ = false;
 };
 
 }  // namespace sylva

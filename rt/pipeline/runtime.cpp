@@ -87,11 +87,6 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
                   std::to_string(m.max_keyframes) + " keyframes)",
               std::uint64_t{m.graph_slots + 1} * m.max_keyframes * sizeof(StampedPose));
   budget_.add("rings", sizeof(Rings));
-  const MethodConfig& method = config.method;
-  // The global terrain grid grows with the map, up to its cell capacity.
-  budget_.add("global terrain grid (up to global_terrain.max_cells = " +
-                  std::to_string(method.global_terrain.max_cells) + " x 4 B)",
-              std::uint64_t{method.global_terrain.max_cells} * 4);
   // First the runtime's own buffers, before any of them exists.
   if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
   if (m.scan_slots > 65'536 || m.graph_slots > 1024) {
@@ -572,6 +567,7 @@ void Runtime::mission_main() {
   release_scans(true);
   report_.pipeline_allocations =
       alloc_guard::this_thread_steady_state_allocations() - report_.hook_allocations;
+  report_.embree_allocations = alloc_guard::this_thread_library_allocations();
   alloc_guard::leave_steady_state();
   // Mission end: the last partial payload and the final reconstructions, with everything the
   // ladder deferred. Back to full quality for them.

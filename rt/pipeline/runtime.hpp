@@ -116,8 +116,11 @@ struct RunReport {
   bool allocation_hooks = false;
   std::uint64_t ingest_allocations = 0;
   std::uint64_t pipeline_allocations = 0;  ///< mission thread, before finish()
-  std::uint64_t finish_allocations = 0;    ///< finish() (end of mission, not steady state)
-  std::uint64_t hook_allocations = 0;      ///< the payload hook's (live view), not counted above
+  /// The mission thread's allocations inside Embree (BVH builds, its mesh objects), before
+  /// finish(): Embree's own allocator, bounded by its memory monitor; not in the figure above.
+  std::uint64_t embree_allocations = 0;
+  std::uint64_t finish_allocations = 0;  ///< finish() (end of mission, not steady state)
+  std::uint64_t hook_allocations = 0;    ///< the payload hook's (live view), not counted above
   // Set-up.
   std::string thread_warnings;
   bool stopped_early = false;  ///< request_stop() before the source ended

@@ -214,6 +214,7 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
   StemReconstructor reconstructor(m.reconstruction, m.segmentation, stem_capacity);
   FixedVector<Point3d> scratch(1'000'000);
   results_.resize(trees_.trees().size());
+  curves_.configure(stem_capacity.max_slices, trees_.trees().size(), trees_.trees().size());
   for (const TreeRecord& t : trees_.trees()) {
     if (!t.alive) continue;
     if (!reconstruct_all && !trees_.needs_reconstruction(t.id, poses_)) continue;
@@ -239,7 +240,7 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
     r.reconstructed = static_cast<bool>(status);
     if (status) {
       r.traits = reconstructor.traits();
-      r.curve.assign(reconstructor.curve().begin(), reconstructor.curve().end());
+      r.curve = curves_.store(t.id, reconstructor.curve());
     }
   }
   return {};

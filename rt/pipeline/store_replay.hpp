@@ -111,6 +111,7 @@ class ReplayedMission {
   GlobalTerrain terrain_;
   PoseGraphView poses_;
   std::vector<TreeResult> results_;
+  StemCurveSlots curves_;
   Point3d output_offset_m_{};
   std::uint64_t payloads_ = 0;
   std::uint64_t clusters_rejected_ = 0;

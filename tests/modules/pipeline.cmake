@@ -2,5 +2,5 @@
 if(SYLVA_PORTABLE_ONLY)
   return()
 endif()
-sylva_test(test_pipeline SOURCES pipeline/test_global_terrain.cpp pipeline/test_mission_poses.cpp pipeline/test_mission_budget.cpp pipeline/test_caliper_limit.cpp LIBS
+sylva_test(test_pipeline SOURCES pipeline/test_global_terrain.cpp pipeline/test_mission_poses.cpp pipeline/test_mission_budget.cpp pipeline/test_mission_allocations.cpp pipeline/test_caliper_limit.cpp LIBS
            sylva_pipeline LABELS unit)

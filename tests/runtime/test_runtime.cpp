@@ -116,8 +116,12 @@ TEST(Runtime, TheBudgetCountsTheMissionsBuffersAsConfigured) {
   config.method.payload.max_points = 1'000'000;
   config.method.segmentation.max_band_points = 200'000;
   config.method.tree_manager.max_cluster_points = 5'000'000;
+  config.method.global_terrain.max_cells = 4'000'000;
+  config.method.reconstruction.max_tree_points = 1'000'000;
+  config.runtime.memory.max_pose_samples = 36'000;
   Runtime smaller;
-  ASSERT_TRUE(smaller.configure(config, {}, source, source, clock));
+  const Status fits = smaller.configure(config, {}, source, source, clock);
+  ASSERT_TRUE(fits) << fits.error().message;
 }
 
 TEST(LatencyRecorder, PercentilesAndNoAllocationWithinCapacity) {
@@ -287,6 +291,8 @@ TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   EXPECT_TRUE(r.allocation_hooks);
   // The hot path: decoding packets and assembling revolutions into the scan slots.
   EXPECT_EQ(r.ingest_allocations, 0U);
+  // The mission thread: payload assembly, segmentation, the Tree Manager, the pose-graph updates.
+  EXPECT_EQ(r.pipeline_allocations, 0U);
 }
 
 TEST(Runtime, PayloadHookSeesEveryPayloadThenTheEnd) {

@@ -30,6 +30,28 @@ TEST(AllocGuard, CatchesContainerGrowth) {
   EXPECT_GE(allocations, 2u);
 }
 
+TEST(AllocGuard, ALibrarysOwnAllocationsAreCountedApart) {
+  const std::uint64_t library_before = alloc_guard::this_thread_library_allocations();
+  const auto allocations = alloc_guard::count_allocations([] {
+    {
+      alloc_guard::LibraryScope library;
+      auto inside = std::make_unique<int>(1);
+      EXPECT_EQ(*inside, 1);
+    }
+    auto outside = std::make_unique<int>(2);  // after the scope: sylva's own again
+    EXPECT_EQ(*outside, 2);
+  });
+  EXPECT_EQ(allocations, 1u);
+  EXPECT_EQ(alloc_guard::this_thread_library_allocations() - library_before, 1u);
+  // Outside steady state a library's allocations are not counted either.
+  {
+    alloc_guard::LibraryScope library;
+    auto p = std::make_unique<int>(3);
+    EXPECT_EQ(*p, 3);
+  }
+  EXPECT_EQ(alloc_guard::this_thread_library_allocations() - library_before, 1u);
+}
+
 TEST(AllocGuard, CatchesStringBeyondSmallBuffer) {
   const auto allocations = alloc_guard::count_allocations([] {
     std::string s(100, 'x');

@@ -1,0 +1,48 @@
+// StemCurveSlots (see stem_curve_slots.hpp).
+#include "rt/pipeline/stem_curve_slots.hpp"
+
+#include <algorithm>
+
+namespace sylva {
+
+void StemCurveSlots::configure(std::size_t rows_per_tree, std::size_t reserved_trees,
+                               std::size_t max_trees) {
+  rows_per_tree_ = rows_per_tree;
+  chunks_.clear();
+  const std::size_t reserved_chunks = (reserved_trees + kTreesPerChunk - 1) / kTreesPerChunk;
+  chunks_.reserve(std::max(reserved_chunks, (max_trees + kTreesPerChunk - 1) / kTreesPerChunk));
+  for (std::size_t c = 0; c < reserved_chunks; ++c) {
+    chunks_.push_back(
+        std::make_unique_for_overwrite<StemCurveRow[]>(kTreesPerChunk * rows_per_tree));
+  }
+  slot_of_tree_.assign(max_trees, kNoSlot);
+  slots_used_ = 0;
+  rows_cut_ = 0;
+}
+
+std::span<const StemCurveRow> StemCurveSlots::store(std::uint32_t tree_id,
+                                                    std::span<const StemCurveRow> rows) {
+  if (tree_id >= slot_of_tree_.size()) slot_of_tree_.resize(tree_id + 1, kNoSlot);
+  std::uint32_t& slot = slot_of_tree_[tree_id];
+  if (slot == kNoSlot) {
+    if (slots_used_ / kTreesPerChunk >= chunks_.size()) {
+      chunks_.push_back(
+          std::make_unique_for_overwrite<StemCurveRow[]>(kTreesPerChunk * rows_per_tree_));
+    }
+    slot = slots_used_++;
+  }
+  StemCurveRow* base =
+      chunks_[slot / kTreesPerChunk].get() + (slot % kTreesPerChunk) * rows_per_tree_;
+  const std::size_t n = std::min(rows.size(), rows_per_tree_);
+  rows_cut_ += rows.size() - n;
+  std::copy_n(rows.begin(), n, base);
+  return {base, n};
+}
+
+std::uint64_t StemCurveSlots::buffer_bytes() const noexcept {
+  return static_cast<std::uint64_t>(chunks_.size()) * kTreesPerChunk * rows_per_tree_ *
+             sizeof(StemCurveRow) +
+         static_cast<std::uint64_t>(slot_of_tree_.capacity()) * sizeof(std::uint32_t);
+}
+
+}  // namespace sylva
