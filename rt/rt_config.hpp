@@ -35,6 +35,11 @@ struct SchedulerConfig {
   /// otherwise hold the scans for seconds. 0 = no limit. Not applied in lockstep replays (speed
   /// 0), whose output equals `sylva process`. Not in the paper.
   double reconstruction_budget_s = 2.0;
+  /// A pose-graph update that moves a reconstructed tree's clusters all by one translation
+  /// (within tree_manager.realign_min_shift_m) moves its result instead of reconstructing it.
+  /// Not applied in lockstep replays, whose output equals `sylva process` (which reconstructs).
+  /// Not in the paper.
+  bool follow_rigid_moves = true;
   // Fault injection, for tests and benchmarks only: delays the chosen stage by fault_delay_ms per
   // scan (ingest), per payload (payload) or per reconstruction, for the payloads
   // [fault_first_payload, fault_first_payload + fault_payload_count) (count 0 = to the end).

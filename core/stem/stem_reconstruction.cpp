@@ -537,15 +537,50 @@ bool StemReconstructor::fit_breast_height_slice(std::span<const std::span<const 
 Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> clusters,
                                       const TerrainRef& terrain, CircleFitter& fitter,
                                       const Circle& prior) {
-  prior_ = prior;
-  has_prior_ = prior.r_m > 0.0;
-  Status s = reconstruct(clusters, terrain, fitter);
-  has_prior_ = false;
-  return s;
+  return to_status(attempt(clusters, terrain, fitter, prior), clusters.size());
 }
 
 Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> clusters,
                                       const TerrainRef& terrain, CircleFitter& fitter) {
+  return to_status(attempt(clusters, terrain, fitter), clusters.size());
+}
+
+StemFailure StemReconstructor::attempt(std::span<const std::span<const Point3f>> clusters,
+                                       const TerrainRef& terrain, CircleFitter& fitter,
+                                       const Circle& prior) {
+  prior_ = prior;
+  has_prior_ = prior.r_m > 0.0;
+  const StemFailure f = attempt(clusters, terrain, fitter);
+  has_prior_ = false;
+  return f;
+}
+
+Status StemReconstructor::to_status(StemFailure failure, std::size_t clusters) {
+  switch (failure) {
+    case StemFailure::kNone:
+      return ok_status();
+    case StemFailure::kNoClusters:
+      return fail(ErrorCode::kInvalidArgument, "stem: a tree without clusters");
+    case StemFailure::kTooManyClusters:
+      return fail(ErrorCode::kCapacity, "stem: " + std::to_string(clusters) +
+                                            " clusters, capacity " +
+                                            std::to_string(capacity_.max_clusters));
+    case StemFailure::kNoFinitePoints:
+      return fail(ErrorCode::kInvalidArgument, "stem: no finite points");
+    case StemFailure::kNoTerrain:
+      return fail(ErrorCode::kNotFound, "stem: terrain unknown under the tree");
+    case StemFailure::kNoCircle:
+      return fail(ErrorCode::kNotFound, "stem: no circle in the lowest slices");
+    case StemFailure::kInternal:
+      return fail(ErrorCode::kInternal, "stem: circles out of order");
+    case StemFailure::kCanopy:
+      return canopy_error_ ? *canopy_error_ : fail(ErrorCode::kInternal, "stem: canopy hull");
+  }
+  return fail(ErrorCode::kInternal, "stem: unknown failure");
+}
+
+StemFailure StemReconstructor::attempt(std::span<const std::span<const Point3f>> clusters,
+                                       const TerrainRef& terrain, CircleFitter& fitter) {
   traits_ = TreeTraits{};
   stem_.clear();
   curve_.clear();
@@ -554,12 +589,8 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   canopy_.clear();
   slice_points_dropped_ = 0;
   refinements_rejected_ = 0;
-  if (clusters.empty()) return fail(ErrorCode::kInvalidArgument, "stem: a tree without clusters");
-  if (clusters.size() > capacity_.max_clusters) {
-    return fail(ErrorCode::kCapacity, "stem: " + std::to_string(clusters.size()) +
-                                          " clusters, capacity " +
-                                          std::to_string(capacity_.max_clusters));
-  }
+  if (clusters.empty()) return StemFailure::kNoClusters;
+  if (clusters.size() > capacity_.max_clusters) return StemFailure::kTooManyClusters;
   // The tree's lowest part locates the terrain under it.
   double min_z = std::numeric_limits<double>::infinity(), max_z = -min_z;
   for (const auto& cluster : clusters) {
@@ -569,7 +600,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
       max_z = std::max(max_z, static_cast<double>(p.z_m));
     }
   }
-  if (!std::isfinite(min_z)) return fail(ErrorCode::kInvalidArgument, "stem: no finite points");
+  if (!std::isfinite(min_z)) return StemFailure::kNoFinitePoints;
   double sx = 0.0, sy = 0.0, sn = 0.0;
   constexpr double kBaseBand_m = 2.0;  // points this close to the lowest one guess the stem's XY
   for (const auto& cluster : clusters) {
@@ -588,7 +619,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     ground = nearest_known_height(*terrain.grid, sx / sn, sy / sn, kTerrainSearch_m);
     traits_.terrain_from_nearest = ground.has_value();
   }
-  if (!ground) return fail(ErrorCode::kNotFound, "stem: terrain unknown under the tree");
+  if (!ground) return StemFailure::kNoTerrain;
   const double z_ground = *ground;
   const double span_m = max_z - z_ground - config_.first_slice_height_m;
   const std::size_t slice_count =
@@ -649,7 +680,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   }
   if (anchor == slice_count) {
     traits_.slices_attempted = static_cast<std::uint32_t>(highest_tried + 1);
-    return fail(ErrorCode::kNotFound, "stem: no circle in the lowest slices");
+    return StemFailure::kNoCircle;
   }
   // The candidates that agree with the anchor give the first estimate of the stem's lean.
   const std::optional<StemAxisSlope> first_slope = initial_slope(anchor, highest_tried);
@@ -688,7 +719,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   }
   traits_.circles_off_axis = drop_circles_off_axis();
   if (!stem_.assign(circles_.span())) {
-    return fail(ErrorCode::kInternal, "stem: circles out of order");
+    return StemFailure::kInternal;
   }
 
   // Where the terrain is unknown under the stem axis, the height found under the tree's base
@@ -708,7 +739,7 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
   if (fit_breast_height_slice(clusters, base->terrain_z_m + config_.dbh_height_m, fitter)) {
     traits_.dbh_from_own_slice = true;
     if (!stem_.assign(circles_.span())) {
-      return fail(ErrorCode::kInternal, "stem: circles out of order");
+      return StemFailure::kInternal;
     }
     base = stem_.base(used);
     if (!base) {
@@ -769,9 +800,12 @@ Status StemReconstructor::reconstruct(std::span<const std::span<const Point3f>> 
     }
   }
   auto canopy = canopy_.compute();
-  if (!canopy) return std::move(canopy).error();
+  if (!canopy) {
+    canopy_error_ = std::move(canopy).error();  // rare: the one failure that allocates
+    return StemFailure::kCanopy;
+  }
   traits_.canopy = *canopy;
-  return ok_status();
+  return StemFailure::kNone;
 }
 
 }  // namespace sylva

@@ -45,6 +45,18 @@ struct StemCurveRow {
   double diameter_m = 0.0;
 };
 
+/// Why a reconstruction failed (StemReconstructor::attempt); kNone = it succeeded.
+enum class StemFailure : std::uint8_t {
+  kNone,
+  kNoClusters,
+  kTooManyClusters,
+  kNoFinitePoints,
+  kNoTerrain,
+  kNoCircle,
+  kInternal,
+  kCanopy,
+};
+
 /// The traits of one reconstructed tree.
 struct TreeTraits {
   double x_m = 0.0;  ///< stem centre where it meets the terrain
@@ -112,12 +124,20 @@ class StemReconstructor {
   /// neighbours' branches) cannot capture the initialisation.
   Status reconstruct(std::span<const std::span<const Point3f>> clusters, const TerrainRef& terrain,
                      CircleFitter& fitter, const Circle& prior);
+  /// reconstruct() without building an error message: the live mission's path, where a tree that
+  /// cannot be reconstructed is an expected outcome and must not allocate.
+  StemFailure attempt(std::span<const std::span<const Point3f>> clusters, const TerrainRef& terrain,
+                      CircleFitter& fitter);
+  StemFailure attempt(std::span<const std::span<const Point3f>> clusters, const TerrainRef& terrain,
+                      CircleFitter& fitter, const Circle& prior);
 
   [[nodiscard]] const FrustumStem& stem() const { return stem_; }
   [[nodiscard]] std::span<const StemCurveRow> curve() const { return curve_.span(); }
   [[nodiscard]] const TreeTraits& traits() const { return traits_; }
 
  private:
+  Status to_status(StemFailure failure, std::size_t clusters);
+  std::optional<Error> canopy_error_;  ///< of the last attempt that failed with kCanopy
   /// One slice's per-cluster points, in slice_points_ between [begin, end).
   struct ClusterSlice {
     std::uint32_t begin = 0;

@@ -46,6 +46,9 @@ Status TreeManager::configure(const TreeManagerConfig& config,
   path_samples_.allocate(capacity.max_path_samples);
   bearing_scratch_.allocate(capacity.max_path_samples);
   tree_touched_.allocate(capacity.max_trees);
+  shift_low_.allocate(capacity.max_trees);
+  shift_high_.allocate(capacity.max_trees);
+  rigid_moves_.allocate(capacity.max_trees);
   stats_ = {};
   return {};
 }
@@ -212,21 +215,37 @@ void TreeManager::rebuild_lists() {
   for (std::uint32_t c = 0; c < clusters_.size(); ++c) attach(c, clusters_[c].tree_id);
 }
 
-std::uint32_t TreeManager::realign(const PoseGraphView& poses) {
+std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid_moves) {
   ++stats_.realignments;
-  // 1. Re-pose every cluster; note the trees whose clusters moved.
+  // 1. Re-pose every cluster; note the trees whose clusters moved (1), and the box of their
+  // clusters' shifts.
+  constexpr std::uint8_t kShifted = 1, kRegrouped = 2;
   FixedVector<std::uint8_t>& moved = tree_touched_;
   moved.clear();
   (void)moved.try_resize(moved.capacity());  // one flag per possible tree, all 0
   std::fill(moved.begin(), moved.end(), std::uint8_t{0});
   const std::size_t tree_count = moved.size();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  shift_low_.clear();
+  shift_high_.clear();
+  (void)shift_low_.try_resize(tree_count);
+  (void)shift_high_.try_resize(tree_count);
+  std::fill(shift_low_.begin(), shift_low_.end(), Point3d{kInf, kInf, kInf});
+  std::fill(shift_high_.begin(), shift_high_.end(), Point3d{-kInf, -kInf, -kInf});
+  rigid_moves_.clear();
   for (StoredCluster& c : clusters_) {
     const auto pose = poses.pose_at(c.payload_stamp_ns);
     if (!pose) continue;
     const Point3d now = transform(to_isometry(*pose), c.axis_point_sensor);
-    const double shift =
-        std::hypot(now.x_m - c.axis_map.x_m, now.y_m - c.axis_map.y_m, now.z_m - c.axis_map.z_m);
-    if (shift >= config_.realign_min_shift_m && c.tree_id < tree_count) moved[c.tree_id] = 1;
+    const Point3d d{now.x_m - c.axis_map.x_m, now.y_m - c.axis_map.y_m, now.z_m - c.axis_map.z_m};
+    const double shift = std::hypot(d.x_m, d.y_m, d.z_m);
+    if (c.tree_id < tree_count) {
+      if (shift >= config_.realign_min_shift_m) moved[c.tree_id] = kShifted;
+      Point3d& lo = shift_low_[c.tree_id];
+      Point3d& hi = shift_high_[c.tree_id];
+      lo = {std::min(lo.x_m, d.x_m), std::min(lo.y_m, d.y_m), std::min(lo.z_m, d.z_m)};
+      hi = {std::max(hi.x_m, d.x_m), std::max(hi.y_m, d.y_m), std::max(hi.z_m, d.z_m)};
+    }
     c.axis_map = now;
   }
   for (TreeRecord& t : trees_) {
@@ -244,8 +263,8 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses) {
     const auto other = nearest_tree(c.axis_map, config_.association_radius_m, c.radius_m, old_tree);
     if (!other && trees_.full()) continue;
     c.tree_id = other ? *other : new_tree();
-    if (c.tree_id < tree_count) moved[c.tree_id] = 1;
-    if (old_tree < tree_count) moved[old_tree] = 1;
+    if (c.tree_id < tree_count) moved[c.tree_id] = kRegrouped;
+    if (old_tree < tree_count) moved[old_tree] = kRegrouped;
     ++stats_.reassociations;
     lists_changed = true;
   }
@@ -269,7 +288,7 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses) {
         if (c.tree_id == j) c.tree_id = i;
       }
       trees_[j].alive = false;
-      if (i < tree_count) moved[i] = 1;
+      if (i < tree_count) moved[i] = kRegrouped;
       ++stats_.merges;
       rebuild_lists();
       update_position(i);
@@ -278,10 +297,19 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses) {
   std::uint32_t changed = 0;
   for (std::uint32_t t = 0; t < trees_.size(); ++t) {
     const bool touched = t >= tree_count || moved[t] != 0;
-    if (trees_[t].alive && touched) {
-      trees_[t].reconstructed = false;
-      ++changed;
+    if (!trees_[t].alive || !touched) continue;
+    if (follow_rigid_moves && t < tree_count && moved[t] == kShifted && trees_[t].reconstructed) {
+      const Point3d& lo = shift_low_[t];
+      const Point3d& hi = shift_high_[t];
+      if (std::hypot(hi.x_m - lo.x_m, hi.y_m - lo.y_m, hi.z_m - lo.z_m) <
+          config_.realign_min_shift_m) {
+        (void)rigid_moves_.try_push_back(
+            {t, {0.5 * (lo.x_m + hi.x_m), 0.5 * (lo.y_m + hi.y_m), 0.5 * (lo.z_m + hi.z_m)}});
+        continue;
+      }
     }
+    trees_[t].reconstructed = false;
+    ++changed;
   }
   moved.clear();
   return changed;

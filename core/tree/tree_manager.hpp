@@ -93,7 +93,19 @@ class TreeManager {
 
   /// Re-poses every cluster with `poses`, re-associates, merges duplicates. Returns the number of
   /// trees whose clusters changed (they need reconstruction again).
-  std::uint32_t realign(const PoseGraphView& poses);
+  /// follow_rigid_moves: a reconstructed tree that kept its clusters and whose clusters all moved
+  /// by one translation (their axis points' shifts within realign_min_shift_m of each other, the
+  /// tolerance under which a move is ignored altogether) stays reconstructed; its translation is
+  /// listed in rigid_moves() for the owner of its result to apply. A loop closure moves most
+  /// trees that way (docs/RUNTIME.md "Realigned trees"); only the relative motion of a tree's
+  /// clusters changes its stem.
+  std::uint32_t realign(const PoseGraphView& poses, bool follow_rigid_moves = false);
+  struct RigidMove {
+    std::uint32_t tree_id = 0;
+    Point3d shift_m{};  ///< map frame, added to the tree's result
+  };
+  /// The trees the last realign() moved rigidly (follow_rigid_moves), ascending id.
+  [[nodiscard]] std::span<const RigidMove> rigid_moves() const { return rigid_moves_.span(); }
 
   [[nodiscard]] std::span<const TreeRecord> trees() const { return trees_.span(); }
   [[nodiscard]] const TreeRecord* tree(std::uint32_t id) const;
@@ -102,7 +114,8 @@ class TreeManager {
   /// The bytes configure() sized (for the memory budget): every pool at its capacity.
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
     return sylva::buffer_bytes_of(trees_, clusters_, points_, payloads_, path_samples_,
-                                  bearing_scratch_, tree_touched_);
+                                  bearing_scratch_, tree_touched_, shift_low_, shift_high_,
+                                  rigid_moves_);
   }
   /// Cluster points stored so far, and the pool's capacity (tree_manager.max_cluster_points).
   [[nodiscard]] std::size_t stored_points() const noexcept { return points_.size(); }
@@ -175,6 +188,8 @@ class TreeManager {
   FixedVector<Point3f> path_samples_;
   FixedVector<double> bearing_scratch_;
   FixedVector<std::uint8_t> tree_touched_;
+  FixedVector<Point3d> shift_low_, shift_high_;  // per tree, realign()'s cluster shifts' box
+  FixedVector<RigidMove> rigid_moves_;
   TreeManagerStats stats_{};
 };
 

@@ -527,6 +527,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ",\n    \"tree_manager\": " << latency_json(r.tree_manager)
     << ",\n    \"terrain\": " << latency_json(r.terrain)
     << ",\n    \"reconstruction\": " << latency_json(r.reconstruction)
+    << ",\n    \"idle_reconstruction\": " << latency_json(r.idle_reconstruction)
     << ",\n    \"payload\": " << latency_json(r.payload_latency) << "\n  },\n"
     << "  \"final_reconstruction_s\": " << num(r.final_reconstruction_s)
     << ",\n  \"allocations\": {\"hooks_installed\": " << (r.allocation_hooks ? "true" : "false")
@@ -564,7 +565,8 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
   row("segmentation", r.segmentation);
   row("tree manager", r.tree_manager);
   row("terrain", r.terrain);
-  row("reconstruction", r.reconstruction);
+  row("reconstruction (after a payload)", r.reconstruction);
+  row("reconstruction (one tree, while idle)", r.idle_reconstruction);
   row("**payload latency**", r.payload_latency);
   m << "\nMission end -> last reconstruction: " << num(r.final_reconstruction_s) << " s. "
     << "Deadline misses: " << r.deadline_misses

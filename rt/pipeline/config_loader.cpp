@@ -495,6 +495,10 @@ const std::vector<Field>& schema() {
                      SYLVA_AT(runtime.scheduler.reconstruction_budget_s), 0.0, 3600.0,
                      "reconstructions after a payload stop after this long, the rest follow later "
                      "(0 = no limit; not in lockstep)"));
+    s.push_back(boolean("scheduler", "follow_rigid_moves",
+                        SYLVA_AT(runtime.scheduler.follow_rigid_moves),
+                        "a tree whose clusters a pose-graph update moves by one translation keeps "
+                        "its result, moved (not in lockstep)"));
     s.push_back(integer("scheduler", "segmentation_threads",
                         SYLVA_AT(runtime.scheduler.segmentation_threads), 1, 64,
                         "threads for a payload's cylinder fits and assignment (1 = the payload "

@@ -193,6 +193,7 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   capacity_warned_ = false;
   tree_points_warned_ = false;
   counters_ = {};
+  reconstruction_backlog_ = false;
   graph_version_ = 0;
   poses_ = PoseGraphView{};
   poses_.reserve(pose_samples + keyframes);
@@ -280,8 +281,22 @@ void Mission::add_pose_graph(std::uint64_t version, std::span<const StampedPose>
             [](const StampedPose& a, const StampedPose& b) { return a.stamp_ns < b.stamp_ns; });
   rebuild_pose_view();
   if (!options_.realign_on_pose_graph) return;
-  tree_manager_.realign(poses_);
+  realign();
   if (auto s = terrain_.rebuild(poses_); !s) warn("global terrain: " + s.error().describe());
+  reconstruction_backlog_ = true;
+}
+
+void Mission::realign() {
+  tree_manager_.realign(poses_, degradation_.follow_rigid_moves);
+  for (const TreeManager::RigidMove& m : tree_manager_.rigid_moves()) {
+    if (m.tree_id >= results_.size() || !results_[m.tree_id].reconstructed) continue;
+    TreeResult& r = results_[m.tree_id];
+    r.traits.x_m += m.shift_m.x_m;
+    r.traits.y_m += m.shift_m.y_m;
+    r.traits.terrain_z_m += m.shift_m.z_m;
+    r.curve = curves_.translate(m.tree_id, r.curve.size(), m.shift_m.x_m, m.shift_m.y_m);
+    ++counters_.rigid_follows;
+  }
 }
 
 void Mission::add_scan(const ScanHeader& header, std::span<const LidarPoint> points) {
@@ -420,6 +435,7 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
   t0 = std::chrono::steady_clock::now();
   if (!degradation_.defer_reconstructions) timing.reconstructions = reconstruct_ready(false);
   timing.reconstruction_ms = elapsed_ms(t0);
+  reconstruction_backlog_ = true;
   timings_.push_back(timing);
 }
 
@@ -441,6 +457,20 @@ std::uint32_t Mission::reconstruct_ready(bool all) {
     if (reconstruct_tree(t.id)) ++done;
   }
   return done;
+}
+
+bool Mission::reconstruct_next() {
+  if (!reconstruction_backlog_ || degradation_.defer_reconstructions) return false;
+  if (results_.size() < tree_manager_.trees().size()) results_.resize(tree_manager_.trees().size());
+  for (const TreeRecord& t : tree_manager_.trees()) {
+    if (!t.alive || t.reconstructed) continue;
+    if (!tree_manager_.needs_reconstruction(t.id, poses_)) continue;
+    ++counters_.idle_reconstructions;
+    reconstruct_tree(t.id);
+    return true;
+  }
+  reconstruction_backlog_ = false;
+  return false;
 }
 
 bool Mission::reconstruct_tree(std::uint32_t tree_id) {
@@ -477,13 +507,13 @@ bool Mission::reconstruct_tree(std::uint32_t tree_id) {
   const Circle prior = record != nullptr ? Circle{record->position_map.x_m,
                                                   record->position_map.y_m, record->mean_radius_m}
                                          : Circle{};
-  const Status status = reconstructor.reconstruct(spans, terrain, fitter, prior);
+  const bool ok = reconstructor.attempt(spans, terrain, fitter, prior) == StemFailure::kNone;
   tree_manager_.mark_reconstructed(tree_id, poses_.version());
   if (results_.size() <= tree_id) results_.resize(tree_id + 1);
   TreeResult& result = results_[tree_id];
   result.coverage_deg =
       tree_manager_.coverage(tree_id, poses_).angle_rad * 180.0 / std::numbers::pi;
-  if (!status) {
+  if (!ok) {
     ++counters_.reconstruction_failures;
     result.reconstructed = false;
     return false;
@@ -501,7 +531,7 @@ void Mission::finish() {
   retry_held_payloads(true);
   // A last merge pass: duplicates appear between pose-graph updates too (a cluster whose axis
   // point fell just outside its tree's reach).
-  if (options_.realign_on_pose_graph) tree_manager_.realign(poses_);
+  if (options_.realign_on_pose_graph) realign();
   reconstruct_ready(options_.reconstruct_all_at_end);
 }
 
@@ -590,7 +620,9 @@ Status Mission::write_timings(const std::string& directory) const {
           << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed
           << ", \"band_points_thinned\": " << c.band_points_thinned
           << ", \"reconstruction_budget_cuts\": " << c.reconstruction_budget_cuts
-          << ", \"clusters_left_out\": " << c.clusters_left_out << "}\n}\n";
+          << ", \"clusters_left_out\": " << c.clusters_left_out
+          << ", \"idle_reconstructions\": " << c.idle_reconstructions
+          << ", \"rigid_follows\": " << c.rigid_follows << "}\n}\n";
   return write_atomically(directory + "/timings.json", timings.str());
 }
 

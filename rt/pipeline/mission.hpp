@@ -80,6 +80,8 @@ struct MissionCounters {
   std::uint64_t reconstruction_budget_cuts = 0;  ///< payloads whose reconstructions hit the budget
   /// Clusters left out of a reconstruction: over reconstruction.max_tree_points.
   std::uint64_t clusters_left_out = 0;
+  std::uint64_t idle_reconstructions = 0;  ///< by reconstruct_next(), between messages
+  std::uint64_t rigid_follows = 0;  ///< results moved with their tree instead of reconstructed
 };
 
 struct MissionOptions {
@@ -104,6 +106,9 @@ struct MissionDegradation {
   /// Reconstructions after a payload stop once they have taken this long (at least one is done);
   /// the trees left wait for the next payload or finish(). 0 = no limit.
   double reconstruction_budget_s = 0.0;
+  /// A realignment that moves a reconstructed tree's clusters all by one translation moves its
+  /// result with them instead of reconstructing it (TreeManager::realign, follow_rigid_moves).
+  bool follow_rigid_moves = false;
 };
 
 /// One processed payload as the Tree Manager received it: what the tree store keeps
@@ -138,6 +143,13 @@ class Mission {
                               std::span<const Point3f> points, std::span<const Point3f> path);
   /// Mission end: the last partial payload, held payloads, final reconstructions.
   void finish();
+  /// Idle-time work for a live mission (the runtime calls it while no message waits): reconstructs
+  /// the first tree that is ready (covered, and not reconstructed since it gained data or moved)
+  /// and returns true, or returns false when none is (or the degradation defers reconstructions).
+  /// Trees left by the reconstruction budget or marked by a realignment are then done between
+  /// payloads instead of piling up for the next payload or for finish(). Each tree's result
+  /// depends only on its clusters and poses, so the trees come out as without it.
+  bool reconstruct_next();
 
   /// Continues the mission a tree store holds (a daemon restarted after a crash), before any
   /// input: every stored payload's clusters and local terrain go back into the Tree Manager and
@@ -202,6 +214,7 @@ class Mission {
   void retry_held_payloads(bool final_attempt);
   std::uint32_t reconstruct_ready(bool all);
   bool reconstruct_tree(std::uint32_t tree_id);
+  void realign();
   void warn(std::string message);
 
   SylvaConfig config_{};
@@ -244,6 +257,7 @@ class Mission {
   std::vector<StampedPose> view_;
   bool capacity_warned_ = false;  ///< the tree database's capacity warning was given
   bool tree_points_warned_ = false;
+  bool reconstruction_backlog_ = false;  ///< a tree may be ready: reconstruct_next() looks
 };
 
 }  // namespace sylva

@@ -119,7 +119,8 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
   pending_.assign(m.scan_slots, 0);
   pending_origin_.assign(m.scan_slots, 0);
   ladder_ = std::make_unique<rt::DegradationLadder>(config.runtime.scheduler);
-  for (rt::LatencyRecorder* r : {&ingest_batch_ms_, &accumulator_ms_, &pose_graph_ms_}) {
+  for (rt::LatencyRecorder* r :
+       {&ingest_batch_ms_, &accumulator_ms_, &pose_graph_ms_, &idle_reconstruction_ms_}) {
     r->reserve(kLatencySamples);
   }
   for (rt::LatencyRecorder* r : {&assembly_ms_, &segmentation_ms_, &tree_manager_ms_, &terrain_ms_,
@@ -354,6 +355,7 @@ void Runtime::apply_degradation() {
   d.skip_canopy_hulls = ladder_->skip_canopy_hulls();
   d.reconstruction_budget_s =
       options_.lockstep ? 0.0 : config_.runtime.scheduler.reconstruction_budget_s;
+  d.follow_rigid_moves = !options_.lockstep && config_.runtime.scheduler.follow_rigid_moves;
   mission_.set_degradation(d);
 }
 
@@ -502,6 +504,13 @@ void Runtime::release_scans(bool all) {
   }
 }
 
+bool Runtime::reconstruct_when_idle() {
+  const StampNs t0 = clock_->now_ns();
+  if (!mission_.reconstruct_next()) return false;
+  idle_reconstruction_ms_.record(ms_between(t0, clock_->now_ns()));
+  return true;
+}
+
 void Runtime::mission_main() {
   if (auto s = rt::apply_thread_config(config_.runtime.threads.payload_worker, "sylva-mission");
       !s) {
@@ -514,6 +523,10 @@ void Runtime::mission_main() {
   for (;;) {
     mission_heartbeat_.fetch_add(1, std::memory_order_relaxed);
     if (!rings.events.try_pop(e)) {
+      // Idle: one ready tree at a time (the budget's leftovers, realigned trees), so that the
+      // next message waits for one reconstruction at most. Not in lockstep, which must equal
+      // `sylva process` call for call.
+      if (!options_.lockstep && reconstruct_when_idle()) continue;
       idle_pause();
       continue;
     }
@@ -592,6 +605,7 @@ void Runtime::mission_main() {
   report_.tree_manager = tree_manager_ms_.summary();
   report_.terrain = terrain_ms_.summary();
   report_.reconstruction = reconstruction_ms_.summary();
+  report_.idle_reconstruction = idle_reconstruction_ms_.summary();
   report_.payload_latency = payload_latency_ms_.summary();
   publish_status();                 // with finish()'s reconstructions
   call_payload_hook(nullptr, 0.0);  // the final state, with finish()'s reconstructions

@@ -110,6 +110,7 @@ struct RunReport {
   rt::LatencySummary tree_manager;
   rt::LatencySummary terrain;
   rt::LatencySummary reconstruction;
+  rt::LatencySummary idle_reconstruction;  ///< one tree each, between messages (not in lockstep)
   rt::LatencySummary payload_latency;   ///< payload complete -> its clusters in the tree database
   double final_reconstruction_s = 0.0;  ///< mission end (last message handled) -> finish() done
   // Allocations after enter_steady_state() (hooks_installed false = not counted).
@@ -191,6 +192,8 @@ class Runtime {
   struct Rings;
   void ingest_main();
   void mission_main();
+  /// One of Mission::reconstruct_next() while no message waits; false when no tree was ready.
+  bool reconstruct_when_idle();
   // Mission thread helpers.
   void release_scans(bool all);
   void feed_scan(std::uint32_t slot, StampNs origin_ns);
@@ -224,7 +227,8 @@ class Runtime {
   std::uint64_t drop_scans_left_ = 0;
   std::unique_ptr<rt::DegradationLadder> ladder_;
   rt::LatencyRecorder ingest_batch_ms_, accumulator_ms_, pose_graph_ms_, assembly_ms_,
-      segmentation_ms_, tree_manager_ms_, terrain_ms_, reconstruction_ms_, payload_latency_ms_;
+      segmentation_ms_, tree_manager_ms_, terrain_ms_, reconstruction_ms_, payload_latency_ms_,
+      idle_reconstruction_ms_;
   RunReport report_{};
   std::atomic<std::size_t> slots_in_use_{0};
   std::atomic<bool> stop_requested_{false};

@@ -39,6 +39,20 @@ std::span<const StemCurveRow> StemCurveSlots::store(std::uint32_t tree_id,
   return {base, n};
 }
 
+std::span<const StemCurveRow> StemCurveSlots::translate(std::uint32_t tree_id, std::size_t rows,
+                                                        double dx_m, double dy_m) {
+  if (tree_id >= slot_of_tree_.size() || slot_of_tree_[tree_id] == kNoSlot) return {};
+  const std::uint32_t slot = slot_of_tree_[tree_id];
+  StemCurveRow* base =
+      chunks_[slot / kTreesPerChunk].get() + (slot % kTreesPerChunk) * rows_per_tree_;
+  const std::size_t n = std::min(rows, rows_per_tree_);
+  for (std::size_t i = 0; i < n; ++i) {
+    base[i].x_m += dx_m;
+    base[i].y_m += dy_m;
+  }
+  return {base, n};
+}
+
 std::uint64_t StemCurveSlots::buffer_bytes() const noexcept {
   return static_cast<std::uint64_t>(chunks_.size()) * kTreesPerChunk * rows_per_tree_ *
              sizeof(StemCurveRow) +

@@ -27,6 +27,10 @@ class StemCurveSlots {
   /// slot and returns the stored curve.
   std::span<const StemCurveRow> store(std::uint32_t tree_id, std::span<const StemCurveRow> rows);
 
+  /// Moves the first `rows` rows of the tree's stored curve by (dx, dy); returns them.
+  std::span<const StemCurveRow> translate(std::uint32_t tree_id, std::size_t rows, double dx_m,
+                                          double dy_m);
+
   [[nodiscard]] std::uint64_t rows_cut() const noexcept { return rows_cut_; }
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept;
 

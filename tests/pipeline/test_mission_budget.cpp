@@ -1,6 +1,7 @@
 // Mission's reconstruction budget (MissionDegradation::reconstruction_budget_s): after a payload,
 // reconstructions stop once the budget is spent (the tree in hand is finished), the cut is
-// counted, and the trees left are reconstructed by the next call (here: finish()).
+// counted, and the trees left are reconstructed by the next call (finish(), or one at a time by
+// reconstruct_next() in idle time).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -74,6 +75,59 @@ TEST(MissionBudget, ReconstructionsStopAtTheBudgetAndTheRestFollow) {
       EXPECT_DOUBLE_EQ(a.traits.dbh_m, b.traits.dbh_m) << "tree " << t;
     }
   }
+}
+
+TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
+  const CoveredPayload scene;
+  SylvaConfig config;
+  config.method.payload.max_points = static_cast<std::uint32_t>(scene.payload.points_sensor.size());
+  config.method.tree_manager.max_cluster_points = 2'000'000;
+
+  Mission unlimited;
+  ASSERT_TRUE(unlimited.configure(config));
+  unlimited.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
+                                   scene.path);
+  const std::uint32_t all = unlimited.timings().back().reconstructions;
+  ASSERT_GE(all, 10u);
+  EXPECT_FALSE(unlimited.reconstruct_next());  // nothing left
+
+  Mission budgeted;
+  ASSERT_TRUE(budgeted.configure(config));
+  MissionDegradation d;
+  d.reconstruction_budget_s = 1e-9;
+  budgeted.set_degradation(d);
+  budgeted.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
+                                  scene.path);
+  ASSERT_EQ(reconstructed_count(budgeted), 1u);
+  // While reconstructions are deferred, idle time does not do them either.
+  MissionDegradation deferred = d;
+  deferred.defer_reconstructions = true;
+  budgeted.set_degradation(deferred);
+  EXPECT_FALSE(budgeted.reconstruct_next());
+  budgeted.set_degradation(d);
+  std::uint32_t idle = 0;
+  while (budgeted.reconstruct_next()) {
+    ++idle;
+    EXPECT_EQ(reconstructed_count(budgeted), 1u + idle);  // one tree per call
+    ASSERT_LE(idle, all);
+  }
+  EXPECT_EQ(idle, all - 1);
+  EXPECT_EQ(budgeted.counters().idle_reconstructions, all - 1);
+  // The same trees as without the budget, and nothing left for the end.
+  ASSERT_EQ(budgeted.results().size(), unlimited.results().size());
+  for (std::size_t t = 0; t < unlimited.results().size(); ++t) {
+    const TreeResult& a = budgeted.results()[t];
+    const TreeResult& b = unlimited.results()[t];
+    EXPECT_EQ(a.reconstructed, b.reconstructed) << "tree " << t;
+    if (a.traits.has_dbh && b.traits.has_dbh) {
+      EXPECT_DOUBLE_EQ(a.traits.dbh_m, b.traits.dbh_m) << "tree " << t;
+    }
+    EXPECT_EQ(a.curve.size(), b.curve.size()) << "tree " << t;
+  }
+  const std::uint64_t before = budgeted.counters().reconstructions;
+  budgeted.set_degradation({});
+  budgeted.finish();
+  EXPECT_EQ(budgeted.counters().reconstructions, before);
 }
 
 }  // namespace

@@ -146,6 +146,57 @@ TEST_F(TreeManagerTest, LoopClosureRealignsAndMergesDuplicates) {
   }
 }
 
+TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed) {
+  // Two payloads see the three trees; all are reconstructed under version 1.
+  const Pose p1 = at(0, 0), p2 = at(2, 1, 0.3);
+  PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, p2}});
+  ASSERT_TRUE(manager.add_payload(1 * kS, {}));
+  ASSERT_TRUE(manager.add_payload(2 * kS, {}));
+  for (const auto& [stamp, pose] : {std::pair{1 * kS, p1}, std::pair{2 * kS, p2}}) {
+    for (const auto& t : trees_xy) {
+      const auto pts = stem_points(t[0], t[1], 0.2, pose);
+      ASSERT_TRUE(manager.add_cluster(cluster_of(stamp, pts, t[0], t[1], pose), poses));
+    }
+  }
+  ASSERT_EQ(manager.alive_tree_count(), 3u);
+  for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 1);
+  const auto moved = [](const Pose& p, double dx, double dy) {
+    Pose q = p;
+    q.translation_m.x_m += dx;
+    q.translation_m.y_m += dy;
+    return q;
+  };
+
+  // Version 2 moves both payloads by the same 0.3 m: every tree moves rigidly.
+  PoseGraphView together(2, {{1 * kS, moved(p1, 0.3, -0.1)}, {2 * kS, moved(p2, 0.3, -0.1)}});
+  std::uint32_t changed = 0;
+  const std::uint64_t allocations =
+      alloc_guard::count_allocations([&] { changed = manager.realign(together, true); });
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(changed, 0u);
+  ASSERT_EQ(manager.rigid_moves().size(), 3u);
+  for (const TreeManager::RigidMove& m : manager.rigid_moves()) {
+    EXPECT_TRUE(manager.tree(m.tree_id)->reconstructed);
+    EXPECT_NEAR(m.shift_m.x_m, 0.3, 1e-6);
+    EXPECT_NEAR(m.shift_m.y_m, -0.1, 1e-6);
+    EXPECT_NEAR(m.shift_m.z_m, 0.0, 1e-6);
+  }
+
+  // Version 3 moves the second payload 2 cm relative to the first: its clusters no longer agree
+  // with the first payload's, so every tree needs its reconstruction again.
+  PoseGraphView apart(3, {{1 * kS, moved(p1, 0.3, -0.1)}, {2 * kS, moved(p2, 0.32, -0.1)}});
+  changed = manager.realign(apart, true);
+  EXPECT_EQ(changed, 3u);
+  EXPECT_TRUE(manager.rigid_moves().empty());
+  for (std::uint32_t t = 0; t < 3; ++t) EXPECT_FALSE(manager.tree(t)->reconstructed);
+
+  // Without follow_rigid_moves a rigid move marks the trees too (what `sylva process` does).
+  for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 3);
+  PoseGraphView again(4, {{1 * kS, moved(p1, 0.5, -0.1)}, {2 * kS, moved(p2, 0.52, -0.1)}});
+  EXPECT_EQ(manager.realign(again), 3u);
+  EXPECT_TRUE(manager.rigid_moves().empty());
+}
+
 TEST_F(TreeManagerTest, ClusterWithoutPoseIsRejectedAndCounted) {
   PoseGraphView poses(1, {{1 * kS, at(0, 0)}});
   ASSERT_TRUE(manager.add_payload(5 * kS, {}));
