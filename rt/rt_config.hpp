@@ -27,7 +27,8 @@ struct SchedulerConfig {
   double recover_below_fraction =
       0.35;  ///< step back down the ladder when a payload took less than this share
   /// Threads a payload's segmentation runs its independent work on (the band-cylinder fits, the
-  /// nearest-axis assignment): the payload worker plus segmentation_threads - 1 helpers.
+  /// nearest-axis assignment) and for reconstruction passes without a time budget (`sylva
+  /// process`, finish()): the payload worker plus segmentation_threads - 1 helpers.
   std::uint32_t segmentation_threads = 2;
   /// After a payload, reconstructions stop once they have taken this long (the tree in hand is
   /// finished); the rest follow the next payloads, or the mission end. They share the mission

@@ -501,8 +501,9 @@ const std::vector<Field>& schema() {
                         "its result, moved (not in lockstep)"));
     s.push_back(integer("scheduler", "segmentation_threads",
                         SYLVA_AT(runtime.scheduler.segmentation_threads), 1, 64,
-                        "threads for a payload's cylinder fits and assignment (1 = the payload "
-                        "worker alone; results identical for any count)"));
+                        "threads for a payload's cylinder fits and assignment, and for "
+                        "reconstruction passes without a budget (1 = the payload worker alone; "
+                        "results identical for any count)"));
     s.push_back(choice<FaultStage>("scheduler", "fault_stage",
                                    SYLVA_AT(runtime.scheduler.fault_stage),
                                    {{"none", FaultStage::kNone},

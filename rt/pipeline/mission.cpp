@@ -113,9 +113,15 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
   add("global terrain (global_terrain.max_cells = " + std::to_string(m.global_terrain.max_cells) +
           ", max_local_terrains = " + std::to_string(m.global_terrain.max_local_terrains) + ")",
       terrain_.buffer_bytes());
-  add("reconstruction: one tree's points (reconstruction.max_tree_points = " +
+  std::uint64_t lane_bytes = 0;
+  for (const ReconstructionLane& lane : lanes_) {
+    lane_bytes += sylva::buffer_bytes_of(lane.points, lane.spans);
+  }
+  add("reconstruction: one tree's points per lane (" + std::to_string(lanes_.size()) +
+          " x reconstruction.max_tree_points = " +
           std::to_string(m.reconstruction.max_tree_points) + ") and the stem curves",
-      sylva::buffer_bytes_of(tree_points_, tree_spans_, results_) + curves_.buffer_bytes());
+      lane_bytes + sylva::buffer_bytes_of(results_, ready_trees_, ready_ok_) +
+          curves_.buffer_bytes());
   add("pose view (memory.max_pose_samples = " +
           std::to_string(config_.runtime.memory.max_pose_samples) + ")",
       sylva::buffer_bytes_of(odometry_, keyframes_, corrections_, view_) +
@@ -156,22 +162,27 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   const std::size_t local_nodes = options.uncropped_payloads ? 0 : segmenter_.max_cloth_nodes();
   if (auto s = terrain_.configure(m.global_terrain, 512LL << 20, local_nodes); !s) return s;
   StemCapacity stem_capacity;
-  fitter_ = make_circle_fitter(m.reconstruction.fitter, m.rht, stem_capacity.max_slice_points);
-  reconstructor_ =
-      std::make_unique<StemReconstructor>(m.reconstruction, m.segmentation, stem_capacity);
-  {  // Runtime degradation (MissionDegradation): fewer RHT triplets, no canopy points.
-    RhtConfig fewer = m.rht;
-    fewer.iterations = config.runtime.scheduler.degraded_rht_iterations;
-    degraded_fitter_ =
+  RhtConfig fewer = m.rht;  // the runtime's degradations (MissionDegradation)
+  fewer.iterations = config.runtime.scheduler.degraded_rht_iterations;
+  ReconstructionConfig no_canopy = m.reconstruction;
+  no_canopy.canopy_min_height_m = std::numeric_limits<double>::infinity();
+  lanes_.clear();
+  lanes_.resize(segmentation_pool_->lanes());
+  for (ReconstructionLane& lane : lanes_) {
+    lane.fitter =
+        make_circle_fitter(m.reconstruction.fitter, m.rht, stem_capacity.max_slice_points);
+    lane.reconstructor =
+        std::make_unique<StemReconstructor>(m.reconstruction, m.segmentation, stem_capacity);
+    lane.degraded_fitter =
         make_circle_fitter(m.reconstruction.fitter, fewer, stem_capacity.max_slice_points);
-    ReconstructionConfig no_canopy = m.reconstruction;
-    no_canopy.canopy_min_height_m = std::numeric_limits<double>::infinity();
-    no_canopy_reconstructor_ =
+    lane.no_canopy_reconstructor =
         std::make_unique<StemReconstructor>(no_canopy, m.segmentation, stem_capacity);
-    degradation_ = {};
+    lane.points.allocate(m.reconstruction.max_tree_points);
+    lane.spans.allocate(stem_capacity.max_clusters + 1);  // one more still fails as too many
   }
-  tree_points_.allocate(m.reconstruction.max_tree_points);
-  tree_spans_.allocate(stem_capacity.max_clusters + 1);  // one more still fails as too many
+  degradation_ = {};
+  ready_trees_.allocate(m.tree_manager.max_trees);
+  ready_ok_.allocate(m.tree_manager.max_trees);
   curves_.configure(stem_capacity.max_slices, m.reconstruction.reserved_curve_trees,
                     m.tree_manager.max_trees);
   const std::size_t pose_samples = config.runtime.memory.max_pose_samples;
@@ -440,9 +451,10 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
 }
 
 std::uint32_t Mission::reconstruct_ready(bool all) {
-  std::uint32_t done = 0, attempted = 0;
   if (results_.size() < tree_manager_.trees().size()) results_.resize(tree_manager_.trees().size());
   const double budget_s = degradation_.reconstruction_budget_s;
+  if (budget_s <= 0.0 && lanes_.size() > 1) return reconstruct_ready_in_parallel(all);
+  std::uint32_t done = 0, attempted = 0;
   const auto start = std::chrono::steady_clock::now();
   for (const TreeRecord& t : tree_manager_.trees()) {
     if (!t.alive) continue;
@@ -456,6 +468,34 @@ std::uint32_t Mission::reconstruct_ready(bool all) {
     ++attempted;
     if (reconstruct_tree(t.id)) ++done;
   }
+  return done;
+}
+
+std::uint32_t Mission::reconstruct_ready_in_parallel(bool all) {
+  // The ready trees first (coverage uses the Tree Manager's scratch: this thread only), then
+  // the trees over the lanes. Each tree's result depends only on its clusters, the poses and its
+  // fitter seed, so the results equal the sequential pass's.
+  ready_trees_.clear();
+  for (const TreeRecord& t : tree_manager_.trees()) {
+    if (!t.alive || t.reconstructed) continue;
+    if (!all && !tree_manager_.needs_reconstruction(t.id, poses_)) continue;
+    if (!ready_trees_.try_push_back(t.id)) break;  // capacity max_trees: cannot be full
+    results_[t.id].coverage_deg =
+        tree_manager_.coverage(t.id, poses_).angle_rad * 180.0 / std::numbers::pi;
+    curves_.reserve_slot(t.id);
+  }
+  ready_ok_.clear();
+  (void)ready_ok_.try_resize(ready_trees_.size());
+  const auto task = [](void* context, std::size_t i, std::size_t lane) {
+    auto* self = static_cast<Mission*>(context);
+    self->ready_ok_[i] = self->reconstruct_on_lane(self->ready_trees_[i], self->lanes_[lane]);
+  };
+  segmentation_pool_->run(ready_trees_.size(), task, this);
+  std::uint32_t done = 0;
+  for (std::size_t i = 0; i < ready_trees_.size(); ++i) {
+    if (finish_reconstruction(ready_trees_[i], ready_ok_[i] != 0)) ++done;
+  }
+  collect_left_out_clusters();
   return done;
 }
 
@@ -474,55 +514,74 @@ bool Mission::reconstruct_next() {
 }
 
 bool Mission::reconstruct_tree(std::uint32_t tree_id) {
-  tree_points_.clear();
-  tree_spans_.clear();
-  bool left_out = false;
+  if (results_.size() <= tree_id) results_.resize(tree_id + 1);
+  results_[tree_id].coverage_deg =
+      tree_manager_.coverage(tree_id, poses_).angle_rad * 180.0 / std::numbers::pi;
+  curves_.reserve_slot(tree_id);
+  const bool ok = finish_reconstruction(tree_id, reconstruct_on_lane(tree_id, lanes_[0]));
+  collect_left_out_clusters();
+  return ok;
+}
+
+bool Mission::reconstruct_on_lane(std::uint32_t tree_id, ReconstructionLane& lane) {
+  lane.points.clear();
+  lane.spans.clear();
   tree_manager_.for_each_cluster(tree_id, [&](std::uint32_t cluster, StampNs, std::uint32_t count) {
-    if (tree_spans_.size() == tree_spans_.capacity()) return;  // too many: fails as such below
-    const std::size_t first = tree_points_.size();
-    if (tree_points_.capacity() - first < count) {
-      left_out = true;
-      ++counters_.clusters_left_out;
+    if (lane.spans.size() == lane.spans.capacity()) return;  // too many: fails as such below
+    const std::size_t first = lane.points.size();
+    if (lane.points.capacity() - first < count) {
+      ++lane.clusters_left_out;
+      lane.left_out_tree = tree_id;
       return;
     }
-    if (!tree_manager_.append_cluster_points_map(cluster, poses_, tree_points_)) return;
-    (void)tree_spans_.try_push_back(
-        std::span<const Point3f>(tree_points_.data() + first, tree_points_.size() - first));
+    if (!tree_manager_.append_cluster_points_map(cluster, poses_, lane.points)) return;
+    (void)lane.spans.try_push_back(
+        std::span<const Point3f>(lane.points.data() + first, lane.points.size() - first));
   });
-  if (left_out && !tree_points_warned_) {
-    tree_points_warned_ = true;
-    warn("tree " + std::to_string(tree_id) + ": its clusters hold more than " +
-         "reconstruction.max_tree_points = " +
-         std::to_string(config_.method.reconstruction.max_tree_points) +
-         " points; the clusters beyond are left out of its reconstruction and counted "
-         "(clusters_left_out)");
-  }
-  const std::span<const std::span<const Point3f>> spans = tree_spans_.span();
-  CircleFitter& fitter = degradation_.fewer_rht_iterations ? *degraded_fitter_ : *fitter_;
+  CircleFitter& fitter = degradation_.fewer_rht_iterations ? *lane.degraded_fitter : *lane.fitter;
   StemReconstructor& reconstructor =
-      degradation_.skip_canopy_hulls ? *no_canopy_reconstructor_ : *reconstructor_;
+      degradation_.skip_canopy_hulls ? *lane.no_canopy_reconstructor : *lane.reconstructor;
   fitter.reseed(config_.method.rht.seed * 1'000'003ULL + tree_id);
   TerrainRef terrain{&terrain_.grid(), 0.0};
   const TreeRecord* record = tree_manager_.tree(tree_id);
   const Circle prior = record != nullptr ? Circle{record->position_map.x_m,
                                                   record->position_map.y_m, record->mean_radius_m}
                                          : Circle{};
-  const bool ok = reconstructor.attempt(spans, terrain, fitter, prior) == StemFailure::kNone;
-  tree_manager_.mark_reconstructed(tree_id, poses_.version());
-  if (results_.size() <= tree_id) results_.resize(tree_id + 1);
+  const bool ok =
+      reconstructor.attempt(lane.spans.span(), terrain, fitter, prior) == StemFailure::kNone;
   TreeResult& result = results_[tree_id];
-  result.coverage_deg =
-      tree_manager_.coverage(tree_id, poses_).angle_rad * 180.0 / std::numbers::pi;
+  result.reconstructed = ok;
+  if (ok) {
+    result.traits = reconstructor.traits();
+    result.curve = curves_.store(tree_id, reconstructor.curve());
+  }
+  return ok;
+}
+
+bool Mission::finish_reconstruction(std::uint32_t tree_id, bool ok) {
+  tree_manager_.mark_reconstructed(tree_id, poses_.version());
   if (!ok) {
     ++counters_.reconstruction_failures;
-    result.reconstructed = false;
     return false;
   }
   ++counters_.reconstructions;
-  result.reconstructed = true;
-  result.traits = reconstructor.traits();
-  result.curve = curves_.store(tree_id, reconstructor.curve());
   return true;
+}
+
+void Mission::collect_left_out_clusters() {
+  for (ReconstructionLane& lane : lanes_) {
+    if (lane.clusters_left_out == 0) continue;
+    counters_.clusters_left_out += lane.clusters_left_out;
+    lane.clusters_left_out = 0;
+    if (!tree_points_warned_) {
+      tree_points_warned_ = true;
+      warn("tree " + std::to_string(lane.left_out_tree) + ": its clusters hold more than " +
+           "reconstruction.max_tree_points = " +
+           std::to_string(config_.method.reconstruction.max_tree_points) +
+           " points; the clusters beyond are left out of its reconstruction and counted "
+           "(clusters_left_out)");
+    }
+  }
 }
 
 void Mission::finish() {

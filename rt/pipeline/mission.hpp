@@ -226,12 +226,31 @@ class Mission {
   std::unique_ptr<rt::TaskPool> segmentation_pool_;
   TreeManager tree_manager_;
   GlobalTerrain terrain_;
-  std::unique_ptr<CircleFitter> fitter_;
-  std::unique_ptr<StemReconstructor> reconstructor_;
-  // The runtime's degraded variants (MissionDegradation), built at configure().
+  // Reconstruction, one lane per segmentation lane: reconstruct_ready() without a time budget
+  // (`sylva process`, finish()) spreads the ready trees over the pool; lane 0 serves the rest.
+  struct ReconstructionLane {
+    std::unique_ptr<CircleFitter> fitter;
+    std::unique_ptr<StemReconstructor> reconstructor;
+    // The runtime's degraded variants (MissionDegradation): fewer RHT triplets, no canopy.
+    std::unique_ptr<CircleFitter> degraded_fitter;
+    std::unique_ptr<StemReconstructor> no_canopy_reconstructor;
+    FixedVector<Point3f> points;  // one tree's clusters in the map frame
+    FixedVector<std::span<const Point3f>> spans;
+    std::uint64_t clusters_left_out = 0;  // since the last collect_left_out_clusters()
+    std::uint32_t left_out_tree = 0;      // the last tree that had clusters left out
+  };
+  /// One tree on `lane`: its points, the reconstruction, results_[tree_id] (its curve slot must
+  /// exist). Touches nothing another lane's tree uses. True when it succeeded.
+  bool reconstruct_on_lane(std::uint32_t tree_id, ReconstructionLane& lane);
+  /// After reconstruct_on_lane(), on the mission thread: marks and counts.
+  bool finish_reconstruction(std::uint32_t tree_id, bool ok);
+  /// The lanes' left-out clusters into the counters (and the warning, once per mission).
+  void collect_left_out_clusters();
+  std::uint32_t reconstruct_ready_in_parallel(bool all);
+  std::vector<ReconstructionLane> lanes_;
+  FixedVector<std::uint32_t> ready_trees_;  // a parallel pass's trees
+  FixedVector<std::uint8_t> ready_ok_;
   MissionDegradation degradation_{};
-  std::unique_ptr<CircleFitter> degraded_fitter_;
-  std::unique_ptr<StemReconstructor> no_canopy_reconstructor_;
   // Poses: the SLAM keyframes of the latest update, extended by corrected odometry after them.
   std::vector<StampedPose> odometry_;
   std::vector<StampedPose> keyframes_;
@@ -248,9 +267,6 @@ class Mission {
   std::vector<std::string> warnings_;
   MissionCounters counters_{};
   PayloadObserver payload_observer_;
-  // Reconstruction scratch, sized at configure(): one tree's clusters in the map frame.
-  FixedVector<Point3f> tree_points_;
-  FixedVector<std::span<const Point3f>> tree_spans_;
   StemCurveSlots curves_;
   // Pose-view scratch (rebuild_pose_view), reserved at configure().
   std::vector<StampedPose> corrections_;

@@ -17,24 +17,28 @@ void StemCurveSlots::configure(std::size_t rows_per_tree, std::size_t reserved_t
   }
   slot_of_tree_.assign(max_trees, kNoSlot);
   slots_used_ = 0;
-  rows_cut_ = 0;
+  rows_cut_.store(0, std::memory_order_relaxed);
+}
+
+void StemCurveSlots::reserve_slot(std::uint32_t tree_id) {
+  if (tree_id >= slot_of_tree_.size()) slot_of_tree_.resize(tree_id + 1, kNoSlot);
+  std::uint32_t& slot = slot_of_tree_[tree_id];
+  if (slot != kNoSlot) return;
+  if (slots_used_ / kTreesPerChunk >= chunks_.size()) {
+    chunks_.push_back(
+        std::make_unique_for_overwrite<StemCurveRow[]>(kTreesPerChunk * rows_per_tree_));
+  }
+  slot = slots_used_++;
 }
 
 std::span<const StemCurveRow> StemCurveSlots::store(std::uint32_t tree_id,
                                                     std::span<const StemCurveRow> rows) {
-  if (tree_id >= slot_of_tree_.size()) slot_of_tree_.resize(tree_id + 1, kNoSlot);
-  std::uint32_t& slot = slot_of_tree_[tree_id];
-  if (slot == kNoSlot) {
-    if (slots_used_ / kTreesPerChunk >= chunks_.size()) {
-      chunks_.push_back(
-          std::make_unique_for_overwrite<StemCurveRow[]>(kTreesPerChunk * rows_per_tree_));
-    }
-    slot = slots_used_++;
-  }
+  reserve_slot(tree_id);
+  const std::uint32_t slot = slot_of_tree_[tree_id];
   StemCurveRow* base =
       chunks_[slot / kTreesPerChunk].get() + (slot % kTreesPerChunk) * rows_per_tree_;
   const std::size_t n = std::min(rows.size(), rows_per_tree_);
-  rows_cut_ += rows.size() - n;
+  rows_cut_.fetch_add(rows.size() - n, std::memory_order_relaxed);
   std::copy_n(rows.begin(), n, base);
   return {base, n};
 }

@@ -130,5 +130,44 @@ TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
   EXPECT_EQ(budgeted.counters().reconstructions, before);
 }
 
+TEST(MissionBudget, TreesReconstructedOnTwoLanesEqualThoseOnOne) {
+  const CoveredPayload scene;
+  SylvaConfig config;
+  config.method.payload.max_points = static_cast<std::uint32_t>(scene.payload.points_sensor.size());
+  config.method.tree_manager.max_cluster_points = 2'000'000;
+  MissionOptions options;
+  options.reconstruct_all_at_end = true;
+  config.runtime.scheduler.segmentation_threads = 1;
+  Mission one;
+  ASSERT_TRUE(one.configure(config, options));
+  config.runtime.scheduler.segmentation_threads = 2;
+  Mission two;
+  ASSERT_TRUE(two.configure(config, options));
+  for (Mission* m : {&one, &two}) {
+    m->add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
+                              scene.path);
+    m->finish();
+  }
+  EXPECT_GE(one.counters().reconstructions, 10u);
+  EXPECT_EQ(one.counters().reconstructions, two.counters().reconstructions);
+  EXPECT_EQ(one.counters().reconstruction_failures, two.counters().reconstruction_failures);
+  ASSERT_EQ(one.results().size(), two.results().size());
+  for (std::size_t t = 0; t < one.results().size(); ++t) {
+    const TreeResult& a = one.results()[t];
+    const TreeResult& b = two.results()[t];
+    ASSERT_EQ(a.reconstructed, b.reconstructed) << "tree " << t;
+    EXPECT_EQ(a.coverage_deg, b.coverage_deg) << "tree " << t;
+    if (!a.reconstructed) continue;
+    EXPECT_EQ(a.traits.dbh_m, b.traits.dbh_m) << "tree " << t;
+    EXPECT_EQ(a.traits.x_m, b.traits.x_m) << "tree " << t;
+    EXPECT_EQ(a.traits.tree_height_m, b.traits.tree_height_m) << "tree " << t;
+    ASSERT_EQ(a.curve.size(), b.curve.size()) << "tree " << t;
+    for (std::size_t i = 0; i < a.curve.size(); ++i) {
+      EXPECT_EQ(a.curve[i].diameter_m, b.curve[i].diameter_m) << "tree " << t << " row " << i;
+      EXPECT_EQ(a.curve[i].x_m, b.curve[i].x_m) << "tree " << t << " row " << i;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace sylva
