@@ -3,16 +3,22 @@
 
 #include <algorithm>
 
+#include "core/base/alloc_guard.hpp"
 #include "rt/thread_setup.hpp"
 
 namespace sylva::rt {
 
 TaskPool::TaskPool(std::size_t lanes, const std::string& name)
-    : helper_count_(std::max<std::size_t>(lanes, 1) - 1), tasks_run_(helper_count_ + 1) {
+    : helper_count_(std::max<std::size_t>(lanes, 1) - 1),
+      tasks_run_(helper_count_ + 1),
+      allocations_(helper_count_ + 1) {
   for (auto& n : tasks_run_) n.store(0, std::memory_order_relaxed);
+  for (auto& n : allocations_) n.store(0, std::memory_order_relaxed);
   for (std::size_t lane = 1; lane <= helper_count_; ++lane) {
     helpers_.emplace_back([this, lane, name] {
       name_this_thread(name + "-" + std::to_string(lane));
+      // From here on a helper only waits and runs tasks: whatever it allocates is counted.
+      alloc_guard::enter_steady_state();
       helper_main(lane);
     });
   }
@@ -36,6 +42,18 @@ void TaskPool::drain(const Job& job, std::size_t lane) {
     ++ran;
   }
   tasks_run_[lane].fetch_add(ran, std::memory_order_relaxed);
+  if (lane > 0) {
+    allocations_[lane].store(alloc_guard::this_thread_steady_state_allocations(),
+                             std::memory_order_relaxed);
+  }
+}
+
+std::uint64_t TaskPool::helper_allocations() const noexcept {
+  std::uint64_t sum = 0;
+  for (std::size_t lane = 1; lane < allocations_.size(); ++lane) {
+    sum += allocations_[lane].load(std::memory_order_relaxed);
+  }
+  return sum;
 }
 
 void TaskPool::run(std::size_t count, TaskFn fn, void* context) {

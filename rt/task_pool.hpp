@@ -31,6 +31,9 @@ class TaskPool final : public TaskRunner {
   [[nodiscard]] std::size_t lanes() const noexcept override { return helper_count_ + 1; }
   void run(std::size_t count, TaskFn fn, void* context) override;
 
+  /// Heap allocations the helper threads made in their tasks so far (they are steady-state
+  /// threads from their start; the caller's own, lane 0, count on the caller's thread).
+  [[nodiscard]] std::uint64_t helper_allocations() const noexcept;
   /// Tasks each lane has run so far (tests: that the helpers really took part).
   [[nodiscard]] std::uint64_t tasks_run(std::size_t lane) const noexcept {
     return lane < lanes() ? tasks_run_[lane].load(std::memory_order_relaxed) : 0;
@@ -57,6 +60,8 @@ class TaskPool final : public TaskRunner {
   bool stop_ = false;
   std::atomic<std::size_t> next_{0};
   std::vector<std::atomic<std::uint64_t>> tasks_run_;
+  // Relaxed: written by each helper after a job, read after run() returned (its mutex orders it).
+  std::vector<std::atomic<std::uint64_t>> allocations_;
   std::vector<std::thread> helpers_;
 };
 

@@ -466,7 +466,7 @@ std::vector<Check> budget_checks(const BudgetConfig& b, const RunReport& r, cons
       static_cast<double>(b.max_dropped_scans));
   add("ingest_allocations", static_cast<double>(r.ingest_allocations),
       static_cast<double>(b.max_ingest_allocations));
-  add("pipeline_allocations", static_cast<double>(r.pipeline_allocations),
+  add("pipeline_allocations", static_cast<double>(r.pipeline_allocations + r.helper_allocations),
       static_cast<double>(b.max_pipeline_allocations));
   return checks;
 }
@@ -533,6 +533,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ",\n  \"allocations\": {\"hooks_installed\": " << (r.allocation_hooks ? "true" : "false")
     << ", \"ingest_steady_state\": " << r.ingest_allocations
     << ", \"pipeline_steady_state\": " << r.pipeline_allocations
+    << ", \"helpers_steady_state\": " << r.helper_allocations
     << ", \"embree_steady_state\": " << r.embree_allocations
     << ", \"finish\": " << r.finish_allocations << "},\n  \"checks\": [";
   for (std::size_t i = 0; i < checks.size(); ++i) {
@@ -578,8 +579,9 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
     << r.event_ring_high_water << "/" << Runtime::kEventRingSlots << ", scan slots "
     << r.scan_slots_high_water << ". Steady-state "
     << "allocations: ingest " << r.ingest_allocations << ", mission thread "
-    << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)") << " (and "
-    << r.embree_allocations << " inside Embree's BVH builds, under its memory monitor).\n\n";
+    << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)")
+    << ", its helper threads " << r.helper_allocations << " (and " << r.embree_allocations
+    << " inside Embree's BVH builds, under its memory monitor).\n\n";
   if (!checks.empty()) {
     m << "| budget | value | limit | |\n|---|---|---|---|\n";
     for (const Check& c : checks) {

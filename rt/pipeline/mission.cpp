@@ -129,6 +129,10 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
   return sizes;
 }
 
+std::uint64_t Mission::helper_allocations() const noexcept {
+  return segmentation_pool_ ? segmentation_pool_->helper_allocations() : 0;
+}
+
 Mission::Mission() = default;
 Mission::~Mission() = default;
 

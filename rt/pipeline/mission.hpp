@@ -180,6 +180,8 @@ class Mission {
   [[nodiscard]] std::vector<BufferSize> buffer_sizes() const;
   /// Warnings for the operator (held/skipped payloads, errors), oldest first.
   [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
+  /// Heap allocations of the segmentation pool's helper threads (steady-state from their start).
+  [[nodiscard]] std::uint64_t helper_allocations() const noexcept;
   /// Whether the tree goes into the tree list: its DBH estimate (the larger of the reconstructed
   /// DBH and twice its mean segmentation radius) reaches reconstruction.min_listed_dbh_m.
   [[nodiscard]] bool listed(const TreeRecord& tree) const;

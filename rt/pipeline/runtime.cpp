@@ -581,6 +581,7 @@ void Runtime::mission_main() {
   report_.pipeline_allocations =
       alloc_guard::this_thread_steady_state_allocations() - report_.hook_allocations;
   report_.embree_allocations = alloc_guard::this_thread_library_allocations();
+  report_.helper_allocations = mission_.helper_allocations();
   alloc_guard::leave_steady_state();
   // Mission end: the last partial payload and the final reconstructions, with everything the
   // ladder deferred. Back to full quality for them.

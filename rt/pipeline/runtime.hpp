@@ -117,6 +117,7 @@ struct RunReport {
   bool allocation_hooks = false;
   std::uint64_t ingest_allocations = 0;
   std::uint64_t pipeline_allocations = 0;  ///< mission thread, before finish()
+  std::uint64_t helper_allocations = 0;    ///< the segmentation / reconstruction helper threads
   /// The mission thread's allocations inside Embree (BVH builds, its mesh objects), before
   /// finish(): Embree's own allocator, bounded by its memory monitor; not in the figure above.
   std::uint64_t embree_allocations = 0;

@@ -82,7 +82,8 @@ TEST(MissionAllocations, PayloadsAndPoseGraphUpdatesAllocateNothingOfSylvas) {
   EXPECT_TRUE(mission.warnings().empty()) << mission.warnings().front();
 
   EXPECT_EQ(allocations, 0u);
-  EXPECT_GT(embree, 0u);  // Embree's builds: counted, not hidden
+  EXPECT_EQ(mission.helper_allocations(), 0u);  // the second lane's segmentation and trees
+  EXPECT_GT(embree, 0u);                        // Embree's builds: counted, not hidden
 }
 
 }  // namespace

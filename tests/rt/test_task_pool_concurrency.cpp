@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cstdio>
+#include <memory>
 #include <vector>
 
 #include "core/base/alloc_guard.hpp"
@@ -50,6 +51,23 @@ TEST(TaskPool, RunsEveryTaskOnceOnUnsharedLanesWithoutAllocating) {
     for (std::size_t lane = 0; lane < lanes; ++lane) total += pool.tasks_run(lane);
     EXPECT_EQ(total, 20u * (1 + 3 + 1000));
   }
+}
+
+TEST(TaskPool, WhatTheHelpersAllocateIsCounted) {
+  ASSERT_TRUE(alloc_guard::hooks_installed());
+  rt::TaskPool pool(2);
+  static std::atomic<int*> escape{nullptr};  // so the compiler cannot elide the allocation
+  const auto task = [](void*, std::size_t, std::size_t lane) {
+    volatile int x = 0;
+    for (int k = 0; k < 2000; ++k) x = x + 1;  // a little work, so the helper gets a share
+    if (lane == 0) return;
+    delete escape.exchange(new int(x));  // one allocation per task on the helper
+  };
+  EXPECT_EQ(pool.helper_allocations(), 0u);
+  for (int round = 0; round < 50 && pool.tasks_run(1) == 0; ++round) pool.run(100, task, nullptr);
+  ASSERT_GT(pool.tasks_run(1), 0u) << "the helper never took a task";
+  EXPECT_EQ(pool.helper_allocations(), pool.tasks_run(1));
+  delete escape.exchange(nullptr);
 }
 
 TEST(TaskPool, PayloadSegmenterOnThreadsEqualsSequential) {
