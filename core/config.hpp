@@ -128,7 +128,8 @@ struct ReconstructionConfig {
   /// Capacities (not in the paper). The points of one tree's clusters the reconstruction takes
   /// (in the map frame, 12 B each); a cluster that does not fit is left out and counted.
   std::uint32_t max_tree_points = 3'000'000;
-  /// Trees whose stem curves have room from the start (4 KiB each); more still get theirs.
+  /// Trees whose stem curves have room from the start (4 KiB each, a slot per tree attempted);
+  /// more still get theirs.
   std::uint32_t reserved_curve_trees = 2048;
 };
 

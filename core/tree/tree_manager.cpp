@@ -193,6 +193,7 @@ Result<std::uint32_t> TreeManager::add_cluster(const ClusterInput& cluster,
                                  quantise(p.z_m, stored.anchor_sensor.z_m)});
   }
   stored.axis_map = transform(to_isometry(*pose), stored.axis_point_sensor);
+  stored.tilt_map = transform(to_isometry(*pose), tilt_reference(stored.axis_point_sensor));
   const auto index = static_cast<std::uint32_t>(clusters_.size());
   (void)clusters_.try_push_back(stored);
 
@@ -233,20 +234,37 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
   std::fill(shift_low_.begin(), shift_low_.end(), Point3d{kInf, kInf, kInf});
   std::fill(shift_high_.begin(), shift_high_.end(), Point3d{-kInf, -kInf, -kInf});
   rigid_moves_.clear();
+  const auto widen = [&](std::uint32_t tree, const Point3d& d) {
+    Point3d& lo = shift_low_[tree];
+    Point3d& hi = shift_high_[tree];
+    lo = {std::min(lo.x_m, d.x_m), std::min(lo.y_m, d.y_m), std::min(lo.z_m, d.z_m)};
+    hi = {std::max(hi.x_m, d.x_m), std::max(hi.y_m, d.y_m), std::max(hi.z_m, d.z_m)};
+  };
   for (StoredCluster& c : clusters_) {
     const auto pose = poses.pose_at(c.payload_stamp_ns);
-    if (!pose) continue;
-    const Point3d now = transform(to_isometry(*pose), c.axis_point_sensor);
+    if (!pose) {
+      // Not re-posed: it cannot be said to move with the others.
+      if (c.tree_id < tree_count) {
+        widen(c.tree_id, {-kInf, -kInf, -kInf});
+        widen(c.tree_id, {kInf, kInf, kInf});
+      }
+      continue;
+    }
+    const Eigen::Isometry3d iso = to_isometry(*pose);
+    const Point3d now = transform(iso, c.axis_point_sensor);
+    const Point3d tilt = transform(iso, tilt_reference(c.axis_point_sensor));
     const Point3d d{now.x_m - c.axis_map.x_m, now.y_m - c.axis_map.y_m, now.z_m - c.axis_map.z_m};
     const double shift = std::hypot(d.x_m, d.y_m, d.z_m);
     if (c.tree_id < tree_count) {
       if (shift >= config_.realign_min_shift_m) moved[c.tree_id] = kShifted;
-      Point3d& lo = shift_low_[c.tree_id];
-      Point3d& hi = shift_high_[c.tree_id];
-      lo = {std::min(lo.x_m, d.x_m), std::min(lo.y_m, d.y_m), std::min(lo.z_m, d.z_m)};
-      hi = {std::max(hi.x_m, d.x_m), std::max(hi.y_m, d.y_m), std::max(hi.z_m, d.z_m)};
+      // The axis point's shift and that of a point kTiltLever above it: a rotation (a tilt of the
+      // correction) widens the box by the lever times the angle.
+      widen(c.tree_id, d);
+      widen(c.tree_id,
+            {tilt.x_m - c.tilt_map.x_m, tilt.y_m - c.tilt_map.y_m, tilt.z_m - c.tilt_map.z_m});
     }
     c.axis_map = now;
+    c.tilt_map = tilt;
   }
   for (TreeRecord& t : trees_) {
     if (t.alive) update_position(t.id);
@@ -298,13 +316,15 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
   for (std::uint32_t t = 0; t < trees_.size(); ++t) {
     const bool touched = t >= tree_count || moved[t] != 0;
     if (!trees_[t].alive || !touched) continue;
-    if (follow_rigid_moves && t < tree_count && moved[t] == kShifted && trees_[t].reconstructed) {
+    if (follow_rigid_moves && t < tree_count && moved[t] == kShifted && trees_[t].reconstructed &&
+        trees_[t].follows_since_reconstruction < kMaxRigidFollows) {
       const Point3d& lo = shift_low_[t];
       const Point3d& hi = shift_high_[t];
       if (std::hypot(hi.x_m - lo.x_m, hi.y_m - lo.y_m, hi.z_m - lo.z_m) <
           config_.realign_min_shift_m) {
         (void)rigid_moves_.try_push_back(
             {t, {0.5 * (lo.x_m + hi.x_m), 0.5 * (lo.y_m + hi.y_m), 0.5 * (lo.z_m + hi.z_m)}});
+        ++trees_[t].follows_since_reconstruction;
         continue;
       }
     }
@@ -371,6 +391,11 @@ void TreeManager::mark_reconstructed(std::uint32_t tree_id, std::uint64_t pose_v
   trees_[tree_id].reconstructed = true;
   trees_[tree_id].clusters_at_reconstruction = trees_[tree_id].cluster_count;
   trees_[tree_id].pose_version_at_reconstruction = pose_version;
+  trees_[tree_id].follows_since_reconstruction = 0;
+}
+
+void TreeManager::mark_for_reconstruction(std::uint32_t tree_id) {
+  if (tree_id < trees_.size()) trees_[tree_id].reconstructed = false;
 }
 
 bool TreeManager::cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,

@@ -48,6 +48,9 @@ struct TreeRecord {
   std::uint32_t clusters_at_reconstruction = 0;  ///< cluster_count when last reconstructed
   std::uint64_t pose_version_at_reconstruction = 0;
   bool reconstructed = false;
+  /// Rigid follows (realign, follow_rigid_moves) since the last reconstruction: each may leave up
+  /// to half the tolerance of error, so after kMaxRigidFollows the tree is reconstructed.
+  std::uint8_t follows_since_reconstruction = 0;
 };
 
 /// How well the sensor has seen a tree (paper: reconstruct when max distance >= 10 m and the
@@ -94,11 +97,12 @@ class TreeManager {
   /// Re-poses every cluster with `poses`, re-associates, merges duplicates. Returns the number of
   /// trees whose clusters changed (they need reconstruction again).
   /// follow_rigid_moves: a reconstructed tree that kept its clusters and whose clusters all moved
-  /// by one translation (their axis points' shifts within realign_min_shift_m of each other, the
-  /// tolerance under which a move is ignored altogether) stays reconstructed; its translation is
-  /// listed in rigid_moves() for the owner of its result to apply. A loop closure moves most
-  /// trees that way (docs/RUNTIME.md "Realigned trees"); only the relative motion of a tree's
-  /// clusters changes its stem.
+  /// by one translation (the shifts of their axis points and of points 10 m above them within
+  /// realign_min_shift_m of each other, the tolerance under which a move is ignored altogether;
+  /// every cluster re-posed) stays reconstructed, at most kMaxRigidFollows times in a row; its
+  /// translation is listed in rigid_moves() for the owner of its result to apply. A loop closure
+  /// moves most trees that way (docs/RUNTIME.md "Realigned trees"); only the relative motion of a
+  /// tree's clusters changes its stem.
   std::uint32_t realign(const PoseGraphView& poses, bool follow_rigid_moves = false);
   struct RigidMove {
     std::uint32_t tree_id = 0;
@@ -127,6 +131,8 @@ class TreeManager {
   /// reconstruction (or the pose graph moved its clusters).
   [[nodiscard]] bool needs_reconstruction(std::uint32_t tree_id, const PoseGraphView& poses);
   void mark_reconstructed(std::uint32_t tree_id, std::uint64_t pose_version);
+  /// The tree needs a reconstruction again (e.g. a rigid move of a tree whose attempt failed).
+  void mark_for_reconstruction(std::uint32_t tree_id);
 
   /// Visits the tree's clusters: fn(cluster_index, payload_stamp_ns, point_count).
   template <typename Fn>
@@ -158,6 +164,7 @@ class TreeManager {
     Point3f axis_point_sensor{};
     float radius_m = 0.0f;
     Point3d axis_map{};  ///< axis point in the map frame under the last pose graph
+    Point3d tilt_map{};  ///< the point kTiltLever above it (sensor z), likewise
   };
   struct QuantisedPoint {
     std::int16_t x = 0, y = 0, z = 0;
@@ -190,6 +197,11 @@ class TreeManager {
   FixedVector<std::uint8_t> tree_touched_;
   FixedVector<Point3d> shift_low_, shift_high_;  // per tree, realign()'s cluster shifts' box
   FixedVector<RigidMove> rigid_moves_;
+  static constexpr float kTiltLever = 10.0f;  // m: a 5 mm tolerance is a 0.03 deg tilt
+  static constexpr std::uint8_t kMaxRigidFollows = 4;
+  static Point3f tilt_reference(const Point3f& axis_point_sensor) {
+    return {axis_point_sensor.x_m, axis_point_sensor.y_m, axis_point_sensor.z_m + kTiltLever};
+  }
   TreeManagerStats stats_{};
 };
 

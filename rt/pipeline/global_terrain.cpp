@@ -164,7 +164,9 @@ Status GlobalTerrain::resize_grid() {
       !grid_.empty() && dx >= 0 && dy >= 0 && dx + grid_.nx <= nx && dy + grid_.ny <= ny;
   std::vector<float>& h = grid_.height_m;
   if (!contained) {
-    h.assign(static_cast<std::size_t>(nx) * ny, kNaN);  // nothing of the old grid lies inside
+    // Only after rounding at the rim can the old grid stick out of the new one: cast anew.
+    recast_all_ = !grid_.empty();
+    h.assign(static_cast<std::size_t>(nx) * ny, kNaN);
   } else {
     const std::uint32_t old_nx = grid_.nx, old_ny = grid_.ny;
     h.resize(static_cast<std::size_t>(nx) * ny, kNaN);
@@ -283,7 +285,13 @@ Status GlobalTerrain::add_local(StampNs payload_stamp_ns, const TerrainGrid& loc
   }
   if (!added.in_scene) return {};
   local_of_geometry_[added.geometry_id] = static_cast<std::uint32_t>(locals_.size() - 1);
+  recast_all_ = false;
   if (auto s = resize_grid(); !s) return s;
+  if (recast_all_) {
+    return cast_region(grid_.origin_x_m, grid_.origin_y_m,
+                       grid_.origin_x_m + (grid_.nx - 1) * grid_.resolution_m,
+                       grid_.origin_y_m + (grid_.ny - 1) * grid_.resolution_m);
+  }
   return cast_region(added.min_x, added.min_y, added.max_x, added.max_y);
 }
 

@@ -85,6 +85,7 @@ class GlobalTerrain {
   std::vector<std::uint32_t> triangles_;       // scratch: one mesh's triangles
   std::vector<std::uint32_t> local_of_geometry_;
   TerrainGrid grid_;
+  bool recast_all_ = false;  // resize_grid() could not keep the old cells
   double top_z_m_ = 0.0;
   std::uint64_t rays_cast_ = 0;
 };

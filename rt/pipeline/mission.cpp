@@ -304,7 +304,12 @@ void Mission::add_pose_graph(std::uint64_t version, std::span<const StampedPose>
 void Mission::realign() {
   tree_manager_.realign(poses_, degradation_.follow_rigid_moves);
   for (const TreeManager::RigidMove& m : tree_manager_.rigid_moves()) {
-    if (m.tree_id >= results_.size() || !results_[m.tree_id].reconstructed) continue;
+    if (m.tree_id >= results_.size() || !results_[m.tree_id].reconstructed) {
+      // Its last attempt failed: nothing to move, and the new poses (and terrain) deserve the
+      // retry a realignment gives.
+      tree_manager_.mark_for_reconstruction(m.tree_id);
+      continue;
+    }
     TreeResult& r = results_[m.tree_id];
     r.traits.x_m += m.shift_m.x_m;
     r.traits.y_m += m.shift_m.y_m;

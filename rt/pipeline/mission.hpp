@@ -147,8 +147,8 @@ class Mission {
   /// the first tree that is ready (covered, and not reconstructed since it gained data or moved)
   /// and returns true, or returns false when none is (or the degradation defers reconstructions).
   /// Trees left by the reconstruction budget or marked by a realignment are then done between
-  /// payloads instead of piling up for the next payload or for finish(). Each tree's result
-  /// depends only on its clusters and poses, so the trees come out as without it.
+  /// payloads instead of piling up for the next payload or for finish(). A tree that gains data
+  /// or moves afterwards is reconstructed again, as without it.
   bool reconstruct_next();
 
   /// Continues the mission a tree store holds (a daemon restarted after a crash), before any

@@ -519,6 +519,7 @@ void Runtime::mission_main() {
   Rings& rings = *rings_;
   apply_degradation();  // the ladder at normal, and the reconstruction budget
   alloc_guard::enter_steady_state();
+  const std::uint64_t helper_allocations_before = mission_.helper_allocations();  // resume()
   Event e;
   for (;;) {
     mission_heartbeat_.fetch_add(1, std::memory_order_relaxed);
@@ -581,7 +582,7 @@ void Runtime::mission_main() {
   report_.pipeline_allocations =
       alloc_guard::this_thread_steady_state_allocations() - report_.hook_allocations;
   report_.embree_allocations = alloc_guard::this_thread_library_allocations();
-  report_.helper_allocations = mission_.helper_allocations();
+  report_.helper_allocations = mission_.helper_allocations() - helper_allocations_before;
   alloc_guard::leave_steady_state();
   // Mission end: the last partial payload and the final reconstructions, with everything the
   // ladder deferred. Back to full quality for them.

@@ -1,10 +1,10 @@
 // StemCurveSlots: where the trees' stem curves live, without an allocation per tree.
 //
-// Each tree gets a slot of `rows_per_tree` rows (the reconstructor's slice capacity) the first
-// time its curve is stored; a later reconstruction overwrites it. Slots come from chunks of
-// kTreesPerChunk that never move, so the span a TreeResult holds stays valid for the mission;
-// configure() allocates the chunks for `reserved_trees` at once, and a mission with more
-// reconstructed trees adds a chunk (an allocation the guard counts; nothing is lost).
+// Each tree gets a slot of `rows_per_tree` rows (the reconstructor's slice capacity) when its
+// first reconstruction is attempted (a failed attempt keeps its slot); a later one overwrites it.
+// Slots come from chunks of kTreesPerChunk that never move, so the span a TreeResult holds stays
+// valid for the mission; configure() allocates the chunks for `reserved_trees` at once, and a
+// mission that attempts more trees adds a chunk (an allocation the guard counts; nothing is lost).
 // Not thread-safe: owned by the payload worker.
 #pragma once
 

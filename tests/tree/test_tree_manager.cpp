@@ -195,6 +195,37 @@ TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed
   PoseGraphView again(4, {{1 * kS, moved(p1, 0.5, -0.1)}, {2 * kS, moved(p2, 0.52, -0.1)}});
   EXPECT_EQ(manager.realign(again), 3u);
   EXPECT_TRUE(manager.rigid_moves().empty());
+
+  // A common tilt of 0.5 deg (a roll of both poses about the map origin): the axis points, 1.3 m
+  // up, move by about 1 cm and nearly alike, but the stems lean 9 cm more at 10 m, so they are
+  // reconstructed, not followed.
+  for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 4);
+  const auto rolled = [](const Pose& p, double roll_rad) {
+    const Eigen::Isometry3d r(Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()));
+    return from_isometry(r * to_isometry(p));
+  };
+  const double roll = 0.5 * std::numbers::pi / 180.0;
+  PoseGraphView tilted(5, {{1 * kS, rolled(moved(p1, 0.5, -0.1), roll)},
+                           {2 * kS, rolled(moved(p2, 0.52, -0.1), roll)}});
+  EXPECT_EQ(manager.realign(tilted, true), 3u);
+  EXPECT_TRUE(manager.rigid_moves().empty());
+
+  // At most four follows in a row: then the tree is reconstructed (each may err by 2.5 mm).
+  for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 5);
+  std::uint32_t followed = 0;
+  for (int k = 1; k <= 5; ++k) {
+    PoseGraphView step(static_cast<std::uint64_t>(5 + k),
+                       {{1 * kS, rolled(moved(p1, 0.5 + 0.01 * k, -0.1), roll)},
+                        {2 * kS, rolled(moved(p2, 0.52 + 0.01 * k, -0.1), roll)}});
+    const std::uint32_t changed_now = manager.realign(step, true);
+    if (k <= 4) {
+      EXPECT_EQ(changed_now, 0u) << "update " << k;
+      followed += static_cast<std::uint32_t>(manager.rigid_moves().size());
+    } else {
+      EXPECT_EQ(changed_now, 3u);
+    }
+  }
+  EXPECT_EQ(followed, 12u);
 }
 
 TEST_F(TreeManagerTest, ClusterWithoutPoseIsRejectedAndCounted) {
