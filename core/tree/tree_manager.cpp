@@ -398,9 +398,9 @@ void TreeManager::mark_for_reconstruction(std::uint32_t tree_id) {
   if (tree_id < trees_.size()) trees_[tree_id].reconstructed = false;
 }
 
-bool TreeManager::cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
-                                     FixedVector<Point3d>& out) const {
-  out.clear();
+template <typename Push>
+bool TreeManager::map_cluster_points(std::uint32_t cluster_index, const PoseGraphView& poses,
+                                     Push&& push) const {
   if (cluster_index >= clusters_.size()) return false;
   const StoredCluster& c = clusters_[cluster_index];
   const auto pose = poses.pose_at(c.payload_stamp_ns);
@@ -412,30 +412,26 @@ bool TreeManager::cluster_points_map(std::uint32_t cluster_index, const PoseGrap
     const Point3f sensor{static_cast<float>(c.anchor_sensor.x_m + p.x * q),
                          static_cast<float>(c.anchor_sensor.y_m + p.y * q),
                          static_cast<float>(c.anchor_sensor.z_m + p.z * q)};
-    if (!out.try_push_back(transform(iso, sensor))) return false;
+    if (!push(transform(iso, sensor))) return false;
   }
   return true;
+}
+
+bool TreeManager::cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
+                                     FixedVector<Point3d>& out) const {
+  out.clear();
+  return map_cluster_points(cluster_index, poses,
+                            [&](const Point3d& m) { return out.try_push_back(m); });
 }
 
 bool TreeManager::append_cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
                                             FixedVector<Point3f>& out) const {
   if (cluster_index >= clusters_.size()) return false;
-  const StoredCluster& c = clusters_[cluster_index];
-  if (out.capacity() - out.size() < c.point_count) return false;
-  const auto pose = poses.pose_at(c.payload_stamp_ns);
-  if (!pose) return false;
-  const Eigen::Isometry3d iso = to_isometry(*pose);
-  const double q = config_.cluster_quantum_m;
-  for (std::uint32_t i = 0; i < c.point_count; ++i) {
-    const QuantisedPoint& p = points_[c.first_point + i];
-    const Point3f sensor{static_cast<float>(c.anchor_sensor.x_m + p.x * q),
-                         static_cast<float>(c.anchor_sensor.y_m + p.y * q),
-                         static_cast<float>(c.anchor_sensor.z_m + p.z * q)};
-    const Point3d m = transform(iso, sensor);
-    (void)out.try_push_back(
+  if (out.capacity() - out.size() < clusters_[cluster_index].point_count) return false;
+  return map_cluster_points(cluster_index, poses, [&](const Point3d& m) {
+    return out.try_push_back(
         {static_cast<float>(m.x_m), static_cast<float>(m.y_m), static_cast<float>(m.z_m)});
-  }
-  return true;
+  });
 }
 
 }  // namespace sylva

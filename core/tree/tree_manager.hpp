@@ -153,6 +153,11 @@ class TreeManager {
                                  FixedVector<Point3f>& out) const;
 
  private:
+  /// The one dequantise-and-pose loop of cluster_points_map and append_cluster_points_map:
+  /// push(map point) per point; false from push stops it.
+  template <typename Push>
+  bool map_cluster_points(std::uint32_t cluster_index, const PoseGraphView& poses,
+                          Push&& push) const;
   struct StoredCluster {
     StampNs payload_stamp_ns = 0;
     std::uint32_t payload_index = 0;

@@ -28,6 +28,19 @@ struct CoveredPayload {
   }
 };
 
+/// The configuration that fits the scene's payload and its stored clusters.
+SylvaConfig config_for(const CoveredPayload& scene) {
+  SylvaConfig config;
+  config.method.payload.max_points = static_cast<std::uint32_t>(scene.payload.points_sensor.size());
+  config.method.tree_manager.max_cluster_points = 2'000'000;
+  return config;
+}
+
+void add_scene(Mission& mission, const CoveredPayload& scene) {
+  mission.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
+                                 scene.path);
+}
+
 std::uint32_t reconstructed_count(const Mission& mission) {
   std::uint32_t n = 0;
   for (const TreeResult& r : mission.results()) n += r.reconstructed ? 1 : 0;
@@ -36,15 +49,12 @@ std::uint32_t reconstructed_count(const Mission& mission) {
 
 TEST(MissionBudget, ReconstructionsStopAtTheBudgetAndTheRestFollow) {
   const CoveredPayload scene;
-  SylvaConfig config;
-  config.method.payload.max_points = static_cast<std::uint32_t>(scene.payload.points_sensor.size());
-  config.method.tree_manager.max_cluster_points = 2'000'000;
+  SylvaConfig config = config_for(scene);
 
   // No budget: every covered stem is reconstructed right after the payload.
   Mission unlimited;
   ASSERT_TRUE(unlimited.configure(config));
-  unlimited.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
-                                   scene.path);
+  add_scene(unlimited, scene);
   ASSERT_EQ(unlimited.timings().size(), 1u);
   const std::uint32_t all = unlimited.timings().back().reconstructions;
   ASSERT_GE(all, 10u) << "the synthetic stems should all be covered";
@@ -56,8 +66,7 @@ TEST(MissionBudget, ReconstructionsStopAtTheBudgetAndTheRestFollow) {
   MissionDegradation d;
   d.reconstruction_budget_s = 1e-9;
   budgeted.set_degradation(d);
-  budgeted.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
-                                  scene.path);
+  add_scene(budgeted, scene);
   EXPECT_EQ(budgeted.timings().back().reconstructions, 1u);
   EXPECT_EQ(budgeted.counters().reconstruction_budget_cuts, 1u);
   EXPECT_EQ(reconstructed_count(budgeted), 1u);
@@ -79,14 +88,11 @@ TEST(MissionBudget, ReconstructionsStopAtTheBudgetAndTheRestFollow) {
 
 TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
   const CoveredPayload scene;
-  SylvaConfig config;
-  config.method.payload.max_points = static_cast<std::uint32_t>(scene.payload.points_sensor.size());
-  config.method.tree_manager.max_cluster_points = 2'000'000;
+  SylvaConfig config = config_for(scene);
 
   Mission unlimited;
   ASSERT_TRUE(unlimited.configure(config));
-  unlimited.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
-                                   scene.path);
+  add_scene(unlimited, scene);
   const std::uint32_t all = unlimited.timings().back().reconstructions;
   ASSERT_GE(all, 10u);
   EXPECT_FALSE(unlimited.reconstruct_next());  // nothing left
@@ -96,8 +102,7 @@ TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
   MissionDegradation d;
   d.reconstruction_budget_s = 1e-9;
   budgeted.set_degradation(d);
-  budgeted.add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
-                                  scene.path);
+  add_scene(budgeted, scene);
   ASSERT_EQ(reconstructed_count(budgeted), 1u);
   // While reconstructions are deferred, idle time does not do them either.
   MissionDegradation deferred = d;
@@ -132,9 +137,7 @@ TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
 
 TEST(MissionBudget, TreesReconstructedOnTwoLanesEqualThoseOnOne) {
   const CoveredPayload scene;
-  SylvaConfig config;
-  config.method.payload.max_points = static_cast<std::uint32_t>(scene.payload.points_sensor.size());
-  config.method.tree_manager.max_cluster_points = 2'000'000;
+  SylvaConfig config = config_for(scene);
   MissionOptions options;
   options.reconstruct_all_at_end = true;
   config.runtime.scheduler.segmentation_threads = 1;
@@ -144,8 +147,7 @@ TEST(MissionBudget, TreesReconstructedOnTwoLanesEqualThoseOnOne) {
   Mission two;
   ASSERT_TRUE(two.configure(config, options));
   for (Mission* m : {&one, &two}) {
-    m->add_registered_payload(1, scene.payload.map_from_sensor, scene.payload.points_sensor,
-                              scene.path);
+    add_scene(*m, scene);
     m->finish();
   }
   EXPECT_GE(one.counters().reconstructions, 10u);

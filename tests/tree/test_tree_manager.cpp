@@ -65,6 +65,17 @@ class TreeManagerTest : public ::testing::Test {
     ASSERT_TRUE(
         manager.configure(TreeManagerConfig{}, ReconstructionConfig{}, 20.0, small_capacity()));
   }
+  /// Payloads at 1 s and 2 s from p1 and p2, each with a cluster of each of the three trees.
+  void see_the_trees_from(const Pose& p1, const Pose& p2, const PoseGraphView& poses) {
+    ASSERT_TRUE(manager.add_payload(1 * kS, {}));
+    ASSERT_TRUE(manager.add_payload(2 * kS, {}));
+    for (const auto& [stamp, pose] : {std::pair{1 * kS, p1}, std::pair{2 * kS, p2}}) {
+      for (const auto& t : trees_xy) {
+        const auto pts = stem_points(t[0], t[1], 0.2, pose);
+        ASSERT_TRUE(manager.add_cluster(cluster_of(stamp, pts, t[0], t[1], pose), poses));
+      }
+    }
+  }
   TreeManager manager;
   const double trees_xy[3][2] = {{5.0, 0.0}, {8.0, 3.0}, {6.0, -4.0}};
 };
@@ -72,14 +83,7 @@ class TreeManagerTest : public ::testing::Test {
 TEST_F(TreeManagerTest, TwoPayloadsOfTheSameTreesMakeThreeTrees) {
   const Pose p1 = at(0, 0), p2 = at(2, 1, 0.3);
   PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, p2}});
-  ASSERT_TRUE(manager.add_payload(1 * kS, {}));
-  ASSERT_TRUE(manager.add_payload(2 * kS, {}));
-  for (const auto& [stamp, pose] : {std::pair{1 * kS, p1}, std::pair{2 * kS, p2}}) {
-    for (const auto& t : trees_xy) {
-      const auto pts = stem_points(t[0], t[1], 0.2, pose);
-      ASSERT_TRUE(manager.add_cluster(cluster_of(stamp, pts, t[0], t[1], pose), poses));
-    }
-  }
+  see_the_trees_from(p1, p2, poses);
   EXPECT_EQ(manager.alive_tree_count(), 3u);
   for (const TreeRecord& t : manager.trees()) {
     EXPECT_EQ(t.cluster_count, 2u);
@@ -150,14 +154,7 @@ TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed
   // Two payloads see the three trees; all are reconstructed under version 1.
   const Pose p1 = at(0, 0), p2 = at(2, 1, 0.3);
   PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, p2}});
-  ASSERT_TRUE(manager.add_payload(1 * kS, {}));
-  ASSERT_TRUE(manager.add_payload(2 * kS, {}));
-  for (const auto& [stamp, pose] : {std::pair{1 * kS, p1}, std::pair{2 * kS, p2}}) {
-    for (const auto& t : trees_xy) {
-      const auto pts = stem_points(t[0], t[1], 0.2, pose);
-      ASSERT_TRUE(manager.add_cluster(cluster_of(stamp, pts, t[0], t[1], pose), poses));
-    }
-  }
+  see_the_trees_from(p1, p2, poses);
   ASSERT_EQ(manager.alive_tree_count(), 3u);
   for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 1);
   const auto moved = [](const Pose& p, double dx, double dy) {
