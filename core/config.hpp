@@ -23,6 +23,9 @@ struct PayloadConfig {
   double range_crop_m = 20.0;   ///< r_pl: points farther from the sensor are removed
   double min_range_m = 0.5;     ///< not in the paper: drops returns from the carrier itself
   std::uint32_t max_points = 6'000'000;  ///< capacity of one payload after voxelisation
+  /// Voxel filter entries per max_points (not in the paper): the filter folds each scan into the
+  /// voxels it holds, and near its capacity a voxel in two unmerged runs takes two entries.
+  double voxel_buffer_ratio = 1.5;
 };
 
 /// Sec. III-B, Cloth Simulation Filter (Zhang et al. 2016; their defaults).

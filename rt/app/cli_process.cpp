@@ -58,16 +58,18 @@ void print_summary(const Mission& mission, double seconds) {
       static_cast<unsigned long long>(mission.trees().stored_points()),
       static_cast<unsigned long long>(mission.trees().point_capacity()));
   if (c.payloads_skipped_no_pose + c.payload_errors + c.clusters_rejected + c.voxel_dropped +
-          c.band_points_thinned + c.clusters_left_out >
+          c.voxels_thinned + c.band_points_thinned + c.clusters_left_out >
       0) {
     std::printf(
         "  dropped: %llu payloads without pose, %llu payload errors, %llu clusters rejected, %llu "
-        "points beyond the voxel buffer, %llu band points beyond segmentation.max_band_points, "
+        "points beyond the voxel buffer, %llu voxels beyond payload.max_points, %llu band points "
+        "beyond segmentation.max_band_points, "
         "%llu clusters beyond reconstruction.max_tree_points\n",
         static_cast<unsigned long long>(c.payloads_skipped_no_pose),
         static_cast<unsigned long long>(c.payload_errors),
         static_cast<unsigned long long>(c.clusters_rejected),
         static_cast<unsigned long long>(c.voxel_dropped),
+        static_cast<unsigned long long>(c.voxels_thinned),
         static_cast<unsigned long long>(c.band_points_thinned),
         static_cast<unsigned long long>(c.clusters_left_out));
   }

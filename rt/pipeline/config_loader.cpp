@@ -289,6 +289,9 @@ const std::vector<Field>& schema() {
                      "returns closer than this (the carrier) are removed"));
     s.push_back(integer("payload", "max_points", SYLVA_AT(method.payload.max_points), 1000,
                         100'000'000, "capacity of one voxelised payload"));
+    s.push_back(
+        real("payload", "voxel_buffer_ratio", SYLVA_AT(method.payload.voxel_buffer_ratio), 1.0, 4.0,
+             "voxel filter entries per max_points (slack for voxels in two unmerged runs)"));
     // [terrain] Sec. III-B, CSF
     s.push_back(real("terrain", "cloth_resolution_m", SYLVA_AT(method.terrain.cloth_resolution_m),
                      0.05, 10.0, "cloth grid spacing"));

@@ -49,48 +49,36 @@ Status write_atomically(const std::string& path, const std::string& text) {
 
 }  // namespace
 
-/// The voxel filter as the accumulator's streaming sink. When its raw-point buffer would
-/// overflow, the points so far are reduced to voxel centroids and fed back, so a payload of any
-/// length fits a buffer of fixed size (the centroid of centroids moves a point by well under a
-/// voxel).
+/// The voxel filter as the accumulator's streaming sink. Its buffer holds distinct voxels (each
+/// scan is folded as it arrives), so a payload of any length fits as long as its voxels do; the
+/// points that find no room are counted.
 class Mission::VoxelSink final : public PointSink {
  public:
   Status configure(std::size_t capacity, double voxel_m) {
-    capacity_ = capacity;
-    if (auto s = filter_.configure(capacity, voxel_m); !s) return s;
-    compacted_.allocate(capacity);
-    return {};
+    return filter_.configure(capacity, voxel_m);
   }
   std::size_t add(std::span<const Point3f> points) override {
-    if (buffered_ + points.size() > capacity_) compact();
-    const std::size_t room = capacity_ - std::min(capacity_, buffered_);
-    const std::size_t taken = std::min(room, points.size());
-    filter_.add(points.first(taken));
-    buffered_ += taken;
-    return points.size() - taken;
+    const std::uint64_t before = filter_.stats().dropped_capacity;
+    filter_.add(points);
+    return static_cast<std::size_t>(filter_.stats().dropped_capacity - before);
   }
   void finish(FixedVector<Point3f>& out) override {
     auto stats = filter_.finish(out);
-    if (stats) dropped_ += stats->dropped_capacity + stats->dropped_out_of_range;
-    buffered_ = 0;
+    if (stats) {
+      dropped_ += stats->dropped_out_of_range + stats->dropped_capacity;
+      thinned_ += stats->thinned_voxels;
+    }
   }
+  /// Points that found no room in the buffer or fell outside its key range.
   [[nodiscard]] std::uint64_t dropped() const { return dropped_; }
-  [[nodiscard]] std::uint64_t buffer_bytes() const {
-    return filter_.buffer_bytes() + sylva::buffer_bytes(compacted_);
-  }
+  /// Voxels beyond payload.max_points, thinned evenly at the end of their payload.
+  [[nodiscard]] std::uint64_t thinned() const { return thinned_; }
+  [[nodiscard]] std::uint64_t buffer_bytes() const { return filter_.buffer_bytes(); }
 
  private:
-  void compact() {
-    auto stats = filter_.finish(compacted_);
-    if (stats) dropped_ += stats->dropped_capacity + stats->dropped_out_of_range;
-    filter_.add(compacted_.span());
-    buffered_ = compacted_.size();
-  }
   VoxelFilter filter_;
-  FixedVector<Point3f> compacted_;
-  std::size_t capacity_ = 0;
-  std::size_t buffered_ = 0;
   std::uint64_t dropped_ = 0;
+  std::uint64_t thinned_ = 0;
 };
 
 std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
@@ -101,7 +89,9 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
   };
   const std::string payload = std::to_string(m.payload.max_points);
   if (voxel_sink_)
-    add("voxel filter (payload.max_points = " + payload + ")", voxel_sink_->buffer_bytes());
+    add("voxel filter (payload.max_points = " + payload +
+            " x payload.voxel_buffer_ratio = " + fmt(m.payload.voxel_buffer_ratio, 2) + ")",
+        voxel_sink_->buffer_bytes());
   add("payload accumulator (payload.max_points = " + payload + ")", accumulator_.buffer_bytes());
   add("payload segmenter (payload.max_points = " + payload + ", segmentation.max_band_points = " +
           std::to_string(m.segmentation.max_band_points) + ")",
@@ -142,7 +132,9 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   const MethodConfig& m = config.method;
   const std::size_t payload_points = m.payload.max_points;
   voxel_sink_ = std::make_unique<VoxelSink>();
-  if (auto s = voxel_sink_->configure(payload_points, m.payload.voxel_size_m); !s) return s;
+  const auto voxel_entries = static_cast<std::size_t>(
+      std::ceil(static_cast<double>(payload_points) * m.payload.voxel_buffer_ratio));
+  if (auto s = voxel_sink_->configure(voxel_entries, m.payload.voxel_size_m); !s) return s;
   if (auto s = accumulator_.configure(m.payload, config.runtime.memory.max_points_per_scan,
                                       payload_points, 20'000);
       !s) {
@@ -332,6 +324,7 @@ void Mission::add_scan(const ScanHeader& header, std::span<const LidarPoint> poi
 void Mission::complete_payload() {
   auto payload = accumulator_.finish(*voxel_sink_);
   counters_.voxel_dropped = voxel_sink_->dropped();
+  counters_.voxels_thinned = voxel_sink_->thinned();
   if (!payload) return;
   // The payload is kept in its own sensor frame; its map pose comes from the pose graph. With
   // nothing held before it and its pose known, it is processed from the accumulator's buffer at
@@ -684,6 +677,7 @@ Status Mission::write_timings(const std::string& directory) const {
           << ", \"reconstructions\": " << c.reconstructions
           << ", \"reconstruction_failures\": " << c.reconstruction_failures
           << ", \"voxel_dropped\": " << c.voxel_dropped
+          << ", \"voxels_thinned\": " << c.voxels_thinned
           << ", \"payloads_restored\": " << c.payloads_restored
           << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed
           << ", \"band_points_thinned\": " << c.band_points_thinned

@@ -73,7 +73,8 @@ struct MissionCounters {
   std::uint64_t clusters_rejected = 0;
   std::uint64_t reconstructions = 0;
   std::uint64_t reconstruction_failures = 0;
-  std::uint64_t voxel_dropped = 0;
+  std::uint64_t voxel_dropped = 0;   ///< points without room in the voxel buffer or key range
+  std::uint64_t voxels_thinned = 0;  ///< payload voxels beyond payload.max_points (thinned evenly)
   std::uint64_t payloads_restored = 0;      ///< taken from a tree store by resume()
   std::uint64_t scans_skipped_resumed = 0;  ///< scans a resumed mission had already processed
   std::uint64_t band_points_thinned = 0;    ///< left out of bands over segmentation.max_band_points

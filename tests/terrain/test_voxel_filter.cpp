@@ -79,25 +79,73 @@ TEST(VoxelFilter, MatchesMapOracleOnRandomScans) {
 
 TEST(VoxelFilter, CountsNonFiniteOutOfRangeAndCapacityDrops) {
   VoxelFilter filter;
-  ASSERT_TRUE(filter.configure(3, 1.0).ok());
+  ASSERT_TRUE(filter.configure(4, 1.0).ok());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
   const float far = 2.0e6f;  // beyond 2^20 voxels of 1 m
-  const std::vector<Point3f> pts = {{0.1f, 0.1f, 0.1f}, {nan, 0, 0},  {0, inf, 0},
-                                    {far, 0, 0},        {0, -far, 0}, {0.2f, 0.2f, 0.2f},
-                                    {5, 5, 5},          {7, 7, 7}};
+  const std::vector<Point3f> pts = {{0.1f, 0.1f, 0.1f}, {nan, 0, 0},       {0, inf, 0},
+                                    {far, 0, 0},        {0, -far, 0},      {0.2f, 0.2f, 0.2f},
+                                    {5, 5, 5},          {7, 7, 7},         {9, 9, 9},
+                                    {5.5f, 5.5f, 5.5f}, {0.3f, 0.3f, 0.3f}};
   filter.add(pts);
   FixedVector<Point3f> out(8);
   auto stats = filter.finish(out);
   ASSERT_TRUE(stats.ok());
-  EXPECT_EQ(stats->added, 8u);
+  EXPECT_EQ(stats->added, 11u);
   EXPECT_EQ(stats->dropped_non_finite, 2u);
   EXPECT_EQ(stats->dropped_out_of_range, 2u);
-  EXPECT_EQ(stats->accepted, 3u);
-  EXPECT_EQ(stats->dropped_capacity, 1u);  // {7,7,7} did not fit
-  EXPECT_EQ(stats->kept, 2u);              // {0.1..} and {0.2..} share a voxel, plus {5,5,5}
+  // Four points fill the buffer of four. Folded, {0.1..} and {0.2..} share one entry, and the one
+  // entry left free is too little for a run and the scratch of its merge: {9,9,9} and the points
+  // after it are dropped, even those whose voxel is already held.
+  EXPECT_EQ(stats->dropped_capacity, 3u);
+  EXPECT_EQ(stats->accepted, 4u);
+  EXPECT_EQ(stats->kept, 3u);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_NEAR(out[0].x_m, 0.15f, 1e-6f);  // key order: z-major, so the voxel at the origin first
   // The filter is empty again for the next payload.
   EXPECT_EQ(filter.stats().added, 0u);
+}
+
+TEST(VoxelFilter, APayloadOfMorePointsThanTheCapacityFitsWhileItsVoxelsDo) {
+  // 40 000 points in 1000 voxels of 0.5 m, fed in scans of 700, into room for 2000 entries: each
+  // scan is folded as it arrives, so every point is kept and every centroid is exact.
+  std::mt19937 rng(kSeed + 4);
+  std::uniform_int_distribution<int> voxel(0, 999);
+  std::uniform_real_distribution<float> within(0.01f, 0.49f);
+  std::vector<Point3f> pts(40000);
+  std::map<int, Sum> oracle;
+  for (auto& p : pts) {
+    const int v = voxel(rng);
+    p = {static_cast<float>(v % 10) * 0.5f + within(rng),
+         static_cast<float>((v / 10) % 10) * 0.5f + within(rng),
+         static_cast<float>(v / 100) * 0.5f + within(rng)};
+    Sum& s = oracle[v];
+    s.x += p.x_m;
+    s.y += p.y_m;
+    s.z += p.z_m;
+    ++s.n;
+  }
+  VoxelFilter filter;
+  ASSERT_TRUE(filter.configure(2000, 0.5).ok());
+  for (std::size_t begin = 0; begin < pts.size(); begin += 700) {
+    filter.add(std::span<const Point3f>(pts.data() + begin,
+                                        std::min<std::size_t>(700, pts.size() - begin)));
+  }
+  FixedVector<Point3f> out(2000);
+  auto stats = filter.finish(out);
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->dropped_capacity, 0u);
+  EXPECT_EQ(stats->accepted, pts.size());
+  ASSERT_EQ(out.size(), oracle.size());
+  for (const Point3f& c : out) {
+    const int v = static_cast<int>(c.x_m / 0.5f) + 10 * static_cast<int>(c.y_m / 0.5f) +
+                  100 * static_cast<int>(c.z_m / 0.5f);
+    const auto it = oracle.find(v);
+    ASSERT_NE(it, oracle.end());
+    EXPECT_NEAR(c.x_m, it->second.x / it->second.n, 1e-5);
+    EXPECT_NEAR(c.y_m, it->second.y / it->second.n, 1e-5);
+    EXPECT_NEAR(c.z_m, it->second.z / it->second.n, 1e-5);
+  }
 }
 
 TEST(VoxelFilter, KeyRangeEdgesAreNotWrapped) {
@@ -111,15 +159,20 @@ TEST(VoxelFilter, KeyRangeEdgesAreNotWrapped) {
   EXPECT_NE(a, b);
 }
 
-TEST(VoxelFilter, OutputTooSmallIsAnError) {
+TEST(VoxelFilter, AnOutputTooSmallGetsAnEvenThinningAndCountsTheRest) {
   VoxelFilter filter;
   ASSERT_TRUE(filter.configure(10, 1.0).ok());
-  const std::vector<Point3f> pts = {{0, 0, 0}, {2, 0, 0}, {4, 0, 0}};
+  const std::vector<Point3f> pts = {{0, 0, 0}, {2, 0, 0}, {4, 0, 0}, {6, 0, 0}};
   filter.add(pts);
   FixedVector<Point3f> out(2);
   auto stats = filter.finish(out);
-  ASSERT_FALSE(stats.ok());
-  EXPECT_EQ(stats.error().code, ErrorCode::kCapacity);
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->thinned_voxels, 2u);
+  EXPECT_EQ(stats->kept, 2u);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_FLOAT_EQ(out[0].x_m, 2.0f);  // every other voxel: the second and the fourth
+  EXPECT_FLOAT_EQ(out[1].x_m, 6.0f);
+  EXPECT_EQ(filter.runs(), 0u);  // and the filter is empty for the next payload
 }
 
 // The centroids of `pts` fed in `chunk`-point scans, in output order.
@@ -161,7 +214,7 @@ TEST(VoxelFilter, MergingScanRunsEqualsSortingThePayloadOnce) {
   expect_same_cloud(voxelise(pts, 1000, 0.05, 1), once);
 }
 
-TEST(VoxelFilter, TooSmallOutputKeepsTheBufferForARetry) {
+TEST(VoxelFilter, ATooSmallOutputKeepsEvenlySpacedVoxelsOfTheFullResult) {
   auto pts = random_points(5000, 1.0f, kSeed + 3);
   const auto expected = voxelise(pts, 500, 0.1);
   VoxelFilter filter;
@@ -169,16 +222,23 @@ TEST(VoxelFilter, TooSmallOutputKeepsTheBufferForARetry) {
   for (std::size_t begin = 0; begin < pts.size(); begin += 500) {
     filter.add(std::span<const Point3f>(pts.data() + begin, 500));
   }
-  FixedVector<Point3f> small(expected.size() - 1);
-  auto failed = filter.finish(small);
-  ASSERT_FALSE(failed.ok());
-  EXPECT_EQ(failed.error().code, ErrorCode::kCapacity);
-  EXPECT_TRUE(small.empty());
-  FixedVector<Point3f> out(pts.size());
+  const std::size_t cap = expected.size() / 3;
+  FixedVector<Point3f> out(cap);
   auto stats = filter.finish(out);
   ASSERT_TRUE(stats.ok());
-  EXPECT_EQ(stats->kept, expected.size());
-  expect_same_cloud({out.begin(), out.end()}, expected);
+  EXPECT_EQ(stats->kept, cap);
+  EXPECT_EQ(stats->thinned_voxels, expected.size() - cap);
+  ASSERT_EQ(out.size(), cap);
+  // Voxel j of the full result is kept when floor(j * cap / total) advances.
+  std::size_t k = 0;
+  for (std::size_t j = 0; j < expected.size(); ++j) {
+    if ((j * cap) / expected.size() == ((j + 1) * cap) / expected.size()) continue;
+    ASSERT_LT(k, out.size());
+    EXPECT_NEAR(out[k].x_m, expected[j].x_m, 1e-6) << j;
+    EXPECT_NEAR(out[k].z_m, expected[j].z_m, 1e-6) << j;
+    ++k;
+  }
+  EXPECT_EQ(k, cap);
 }
 
 TEST(VoxelFilter, RejectsBadConfiguration) {
