@@ -47,7 +47,7 @@ std::optional<Circle> fit_circle_bullock_fixed_radius(std::span<const Point2f> p
     double jtj00 = 0, jtj01 = 0, jtj11 = 0, jtf0 = 0, jtf1 = 0;
     for (const Point2f& p : points) {
       const double dx = p.x_m - cx, dy = p.y_m - cy;
-      const double d = std::hypot(dx, dy);
+      const double d = radial_distance(dx, dy);
       if (d < 1e-12) continue;
       const double jx = -dx / d, jy = -dy / d, f = d - radius_m;
       jtj00 += jx * jx;

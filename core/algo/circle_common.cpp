@@ -159,7 +159,7 @@ std::uint32_t count_near_circle(std::span<const Point2f> points, const Circle& c
                                 double band_m) {
   std::uint32_t count = 0;
   for (const Point2f& p : points) {
-    const double d = std::hypot(p.x_m - circle.cx_m, p.y_m - circle.cy_m);
+    const double d = radial_distance(p.x_m - circle.cx_m, p.y_m - circle.cy_m);
     count += std::abs(d - circle.r_m) <= band_m ? 1u : 0u;
   }
   return count;
@@ -173,7 +173,7 @@ std::optional<Circle> gauss_newton(std::span<const Point2f> points, Circle c) {
     Eigen::Vector3d jtf = Eigen::Vector3d::Zero();
     for (const Point2f& p : points) {
       const double dx = p.x_m - c.cx_m, dy = p.y_m - c.cy_m;
-      const double d = std::hypot(dx, dy);
+      const double d = radial_distance(dx, dy);
       if (d < 1e-12) continue;
       const Eigen::Vector3d j(-dx / d, -dy / d, -1.0);
       jtj += j * j.transpose();
@@ -199,7 +199,7 @@ std::optional<Circle> refine_circle(std::span<const Point2f> points, const Circl
   for (int round = 0; round < 2; ++round) {
     n = 0;
     for (const Point2f& p : points) {
-      const double d = std::hypot(p.x_m - current.cx_m, p.y_m - current.cy_m);
+      const double d = radial_distance(p.x_m - current.cx_m, p.y_m - current.cy_m);
       if (std::abs(d - current.r_m) <= band_m && n < scratch.size()) scratch[n++] = p;
     }
     if (n < 3) return std::nullopt;

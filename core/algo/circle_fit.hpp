@@ -7,6 +7,7 @@
 // arrays.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -18,6 +19,10 @@ struct Point2f {
   float x_m = 0.0f;
   float y_m = 0.0f;
 };
+
+/// The length of (dx, dy) in metres. std::hypot guards against an overflow that metre
+/// coordinates never reach, at several times the cost, in the hottest loops of the circle fits.
+inline double radial_distance(double dx, double dy) { return std::sqrt(dx * dx + dy * dy); }
 
 struct Circle {
   double cx_m = 0.0;

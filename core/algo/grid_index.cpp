@@ -138,10 +138,11 @@ float GridIndex::kth_neighbour_distance(std::uint32_t self, std::size_t k,
             continue;
           }
           const std::uint32_t b = bucket_of(gx, gy, gz);
+          // The sorted copies keep a bucket's points contiguous: the scan reads memory in order.
           for (std::uint32_t s = bucket_start_[b]; s < bucket_start_[b + 1]; ++s) {
-            const std::uint32_t i = sorted_[s];
-            if (i == self || cx_[i] != gx || cy_[i] != gy || cz_[i] != gz) continue;
-            const float ddx = x_[i] - x, ddy = y_[i] - y, ddz = z_[i] - z;
+            const SortedPoint& sp = sorted_points_[s];
+            if (sp.cx != gx || sp.cy != gy || sp.cz != gz || sorted_[s] == self) continue;
+            const float ddx = sp.x - x, ddy = sp.y - y, ddz = sp.z - z;
             const float d2 = ddx * ddx + ddy * ddy + ddz * ddz;
             if (have == k && d2 >= best[k - 1]) continue;
             std::size_t pos = (have < k) ? have++ : k - 1;

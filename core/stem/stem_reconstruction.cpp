@@ -46,7 +46,7 @@ constexpr std::size_t kAxisCircles = 4;
 constexpr double kSameStemRadiusRatio = 1.25;
 
 double distance_to(const Point2f& p, const Circle& c) {
-  return std::hypot(static_cast<double>(p.x_m) - c.cx_m, static_cast<double>(p.y_m) - c.cy_m);
+  return radial_distance(static_cast<double>(p.x_m) - c.cx_m, static_cast<double>(p.y_m) - c.cy_m);
 }
 
 /// The least-squares slope of the axis through `circles` (x and y against z), its magnitude
