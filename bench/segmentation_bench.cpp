@@ -180,14 +180,25 @@ void BM_StageAssignment(benchmark::State& state) {
   }
   const std::vector<BandCylinder> axes(seg.axes().begin(), seg.axes().end());
   std::vector<std::int32_t> labels(f.normalised.size());
+  // Arg 1: with the AxisIndex (rings of cells around each point), as process() runs it; 0:
+  // every point visits every axis.
+  AxisIndex index;
+  index.configure();
+  float z_low = 0.0f, z_high = 0.0f;
+  for (const Point3f& p : f.normalised) {
+    z_low = std::min(z_low, p.z_m);
+    z_high = std::max(z_high, p.z_m);
+  }
+  const bool indexed = state.range(0) == 1 && index.build(axes, z_low, z_high);
   for (auto _ : state) {
-    AssignmentStats s = assign_to_axes(f.normalised, axes, 5.0, labels);
+    AssignmentStats s = assign_to_axes(f.normalised, axes, 5.0, labels, indexed ? &index : nullptr);
     benchmark::DoNotOptimize(s);
   }
   state.counters["points"] = static_cast<double>(f.normalised.size());
   state.counters["axes"] = static_cast<double>(axes.size());
+  state.counters["indexed"] = indexed ? 1.0 : 0.0;
 }
-BENCHMARK(BM_StageAssignment)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_StageAssignment)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace sylva

@@ -154,6 +154,7 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   clusters_.allocate(max_candidates);
   fit_tasks_.allocate(max_candidates);
   assign_tasks_.allocate(kAssignChunksPerLane * lanes);
+  axis_index_.configure();
   configured_ = true;
   return ok_status();
 }
@@ -163,7 +164,8 @@ std::uint64_t PayloadSegmenter::buffer_bytes() const noexcept {
          buffer_bytes_of(work_, source_, band_, labels_, offsets_, cluster_points_,
                          cluster_indices_, normalised_of_, slice_, candidates_, support_,
                          kept_candidate_, kept_, kept_fitness_, clusters_, fit_tasks_,
-                         assign_tasks_);
+                         assign_tasks_) +
+         axis_index_.buffer_bytes();
 }
 
 void PayloadSegmenter::fit_task(void* self_ptr, std::size_t task, std::size_t lane) {
@@ -182,9 +184,10 @@ void PayloadSegmenter::fit_task(void* self_ptr, std::size_t task, std::size_t la
 void PayloadSegmenter::assign_task(void* self_ptr, std::size_t task, std::size_t /*lane*/) {
   PayloadSegmenter& self = *static_cast<PayloadSegmenter*>(self_ptr);
   AssignTask& t = self.assign_tasks_[task];
-  t.stats = assign_to_axes(self.assign_points_.subspan(t.begin, t.end - t.begin), self.kept_.span(),
-                           self.config_.segmentation.assignment_max_distance_m,
-                           self.assign_labels_.subspan(t.begin, t.end - t.begin));
+  t.stats =
+      assign_to_axes(self.assign_points_.subspan(t.begin, t.end - t.begin), self.kept_.span(),
+                     self.config_.segmentation.assignment_max_distance_m,
+                     self.assign_labels_.subspan(t.begin, t.end - t.begin), &self.axis_index_);
 }
 
 Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> points,
@@ -280,7 +283,7 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
     const std::span<std::int32_t> labels(labels_.data(), k);
     const std::span<std::uint32_t> sizes(offsets_.data(), k);
     Result<DbscanStats> db =
-        dbscan_->cluster(std::span<const Point3f>(band_.data(), k), labels, sizes);
+        dbscan_->cluster(std::span<const Point3f>(band_.data(), k), labels, sizes, &tasks);
     if (!db.ok()) return std::move(db).error();
     const std::size_t n_clusters = db.value().clusters;
     stats.band_clusters[b] = n_clusters;
@@ -379,6 +382,15 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
   // 7. Nearest-axis assignment of every normalised point, then one cluster per axis.
   const std::span<std::int32_t> axis_of(labels_.data(), m);
   {  // Per point independent: contiguous chunks as tasks, their counts summed.
+    float z_low = std::numeric_limits<float>::infinity(), z_high = -z_low;
+    for (const Point3f& p : normalised) {
+      if (!std::isfinite(p.z_m)) continue;
+      z_low = std::min(z_low, p.z_m);
+      z_high = std::max(z_high, p.z_m);
+    }
+    // The nearest axis by rings of grid cells (exact; the axes stay as they are until the tasks
+    // end). Too many cells: every point visits every axis instead, as without the index.
+    (void)axis_index_.build(kept_.span(), z_low, z_high);
     assign_points_ = normalised;
     assign_labels_ = axis_of;
     assign_tasks_.clear();

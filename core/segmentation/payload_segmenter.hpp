@@ -179,6 +179,7 @@ class PayloadSegmenter {
   std::vector<std::unique_ptr<CircleFitter>> lane_fitters_;
   FixedVector<FitTask> fit_tasks_;
   FixedVector<AssignTask> assign_tasks_;
+  AxisIndex axis_index_;  ///< the kept axes by grid cell, for the assignment
   std::span<const Point3f> assign_points_;
   std::span<std::int32_t> assign_labels_;
   std::size_t lanes_ = 1;

@@ -154,5 +154,79 @@ TEST(VoronoiAssignment, LeaningAxisIsMeasuredAtThePointsHeight) {
   EXPECT_EQ(labels[1], 1);
 }
 
+TEST(AxisIndex, FindsTheSameAxisAsVisitingEveryAxis) {
+  // Leaning axes on a plot, points from below the ground to above the crowns, some far outside
+  // the axes' box, and points exactly between two axes (equal distances: the lower index).
+  std::printf("seed %llu\n", static_cast<unsigned long long>(kSeed));
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<BandCylinder> axes;
+  for (int a = 0; a < 150; ++a) {
+    const double x = 60.0 * u(rng) - 30.0, y = 60.0 * u(rng) - 30.0;
+    const double lean = 0.27 * u(rng), heading = 2.0 * std::numbers::pi * u(rng);
+    axes.push_back(BandCylinder{
+        {x, y, 0.5}, {x + lean * std::cos(heading), y + lean * std::sin(heading), 1.5}, 0.15, 0.0});
+  }
+  axes.push_back(vertical(40.0, 40.0));  // two axes 2 m apart, points on their bisector
+  axes.push_back(vertical(42.0, 40.0));
+  std::vector<Point3f> points;
+  for (int i = 0; i < 40000; ++i) {
+    points.push_back({static_cast<float>(90.0 * u(rng) - 45.0),
+                      static_cast<float>(90.0 * u(rng) - 45.0),
+                      static_cast<float>(32.0 * u(rng) - 1.0)});
+  }
+  for (int i = 0; i < 50; ++i)
+    points.push_back({41.0f, 40.0f + 0.1f * static_cast<float>(i), 3.0f});
+  points.push_back({500.0f, -500.0f, 2.0f});  // far outside: nothing within reach
+  float z_low = points[0].z_m, z_high = z_low;
+  for (const Point3f& p : points) {
+    z_low = std::min(z_low, p.z_m);
+    z_high = std::max(z_high, p.z_m);
+  }
+  AxisIndex index;
+  index.configure();
+  ASSERT_TRUE(index.build(axes, z_low, z_high));
+  for (const double reach : {0.5, 5.0, 100.0}) {
+    SCOPED_TRACE(reach);
+    std::vector<std::int32_t> visiting(points.size()), indexed(points.size());
+    const AssignmentStats a = assign_to_axes(points, axes, reach, visiting);
+    const AssignmentStats b = assign_to_axes(points, axes, reach, indexed, &index);
+    EXPECT_EQ(a.assigned, b.assigned);
+    EXPECT_EQ(a.unassigned, b.unassigned);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < points.size(); ++i) differ += visiting[i] != indexed[i] ? 1 : 0;
+    EXPECT_EQ(differ, 0u);
+    EXPECT_GT(a.assigned, 0u);
+    if (reach >= 5.0) {
+      EXPECT_EQ(indexed[points.size() - 51], 150);  // on the bisector: the lower index
+      EXPECT_EQ(indexed[points.size() - 1], -1);
+    }
+  }
+  // A point outside the indexed heights is measured against every axis, as without the index.
+  const std::vector<Point3f> high = {{0.0f, 0.0f, z_high + 50.0f}};
+  std::vector<std::int32_t> l1(1), l2(1);
+  (void)assign_to_axes(high, axes, 100.0, l1);
+  (void)assign_to_axes(high, axes, 100.0, l2, &index);
+  EXPECT_EQ(l1[0], l2[0]);
+}
+
+TEST(AxisIndex, TooManyCellsLeaveItUnbuiltAndTheAssignmentUnchanged) {
+  // Axes leaning far over a tall height range cover more cells than the index holds.
+  std::vector<BandCylinder> axes;
+  for (int a = 0; a < 64; ++a) {
+    const double x = 4.0 * a;
+    axes.push_back(BandCylinder{{x, 0.0, 0.0}, {x + 0.9, 0.9, 1.0}, 0.15, 0.0});
+  }
+  AxisIndex index;
+  index.configure();
+  EXPECT_FALSE(index.build(axes, 0.0, 500.0));
+  EXPECT_FALSE(index.built());
+  const std::vector<Point3f> points = {{1.0f, 0.0f, 0.0f}, {9.0f, 0.5f, 0.5f}};
+  std::vector<std::int32_t> a(2), b(2);
+  (void)assign_to_axes(points, axes, 5.0, a);
+  (void)assign_to_axes(points, axes, 5.0, b, &index);
+  EXPECT_EQ(a, b);
+}
+
 }  // namespace
 }  // namespace sylva
