@@ -18,8 +18,33 @@ Dbscan::Dbscan(double eps_m, std::int32_t min_points, std::size_t max_points, bo
       stack_(max_points, 0),
       unlabelled_(grid_.bucket_capacity(), 0) {}
 
+void Dbscan::core_task(void* context, std::size_t task, std::size_t /*lane*/) {
+  const CoreTask& t = *static_cast<const CoreTask*>(context);
+  const std::size_t n = t.points.size();
+  t.self->mark_core_points(t.points, t.labels, n * task / t.chunks, n * (task + 1) / t.chunks);
+}
+
+void Dbscan::mark_core_points(std::span<const Point3f> points, std::span<std::int32_t> labels,
+                              std::size_t begin, std::size_t end) {
+  const auto eps = static_cast<float>(eps_m_);
+  const auto min_points = static_cast<std::uint32_t>(min_points_);
+  for (std::size_t i = begin; i < end; ++i) {
+    labels[i] = kNoise;
+    core_[i] = 0;
+    if (!grid_.is_indexed(static_cast<std::uint32_t>(i))) continue;
+    std::uint32_t count = 0;
+    const Point3f& p = points[i];
+    // Only "at least min_points" matters: stop counting there (most of the cost in dense bands).
+    grid_.for_each_within(p.x_m, p.y_m, p.z_m, eps, [&](std::uint32_t, float) {
+      ++count;
+      return count < min_points;
+    });
+    core_[i] = count >= min_points ? 1 : 0;
+  }
+}
+
 Result<DbscanStats> Dbscan::cluster(std::span<const Point3f> points, std::span<std::int32_t> labels,
-                                    std::span<std::uint32_t> cluster_sizes) {
+                                    std::span<std::uint32_t> cluster_sizes, TaskRunner* runner) {
   if (labels.size() != points.size()) {
     return fail(ErrorCode::kInvalidArgument,
                 "dbscan: labels: expected " + std::to_string(points.size()) + " entries, found " +
@@ -40,20 +65,12 @@ Result<DbscanStats> Dbscan::cluster(std::span<const Point3f> points, std::span<s
   DbscanStats stats;
   stats.non_finite_points = grid_.non_finite();
   const std::size_t n = points.size();
-  const auto min_points = static_cast<std::uint32_t>(min_points_);
-  // Pass 1: core points.
-  for (std::size_t i = 0; i < n; ++i) {
-    labels[i] = kNoise;
-    core_[i] = 0;
-    if (!grid_.is_indexed(static_cast<std::uint32_t>(i))) continue;
-    std::uint32_t count = 0;
-    const Point3f& p = points[i];
-    // Only "at least min_points" matters: stop counting there (most of the cost in dense bands).
-    grid_.for_each_within(p.x_m, p.y_m, p.z_m, eps, [&](std::uint32_t, float) {
-      ++count;
-      return count < min_points;
-    });
-    core_[i] = count >= min_points ? 1 : 0;
+  // Pass 1: core points, independent per point (each task writes its own chunk).
+  if (runner != nullptr && runner->lanes() > 1 && n > 0) {
+    CoreTask context{this, points, labels, runner->lanes() * kCoreChunksPerLane};
+    runner->run(context.chunks, &Dbscan::core_task, &context);
+  } else {
+    mark_core_points(points, labels, 0, n);
   }
   // Pass 2: grow each cluster completely from its lowest-index unlabelled core point, so a border
   // point takes the first cluster that reaches it.

@@ -21,6 +21,7 @@
 #include "core/algo/grid_index.hpp"
 #include "core/base/buffer_bytes.hpp"
 #include "core/base/result.hpp"
+#include "core/base/task_runner.hpp"
 #include "core/base/types.hpp"
 #include "core/config.hpp"
 
@@ -47,9 +48,10 @@ class Dbscan {
   /// cluster c to cluster_sizes[c] for c < cluster_sizes.size() (a cluster count larger than that
   /// is reported in unsized_clusters; points.size() entries always suffice). Fails with
   /// kCapacity / kInvalidArgument when points exceed the capacity or labels has the wrong size.
-  /// Allocates nothing (except the message of an error).
+  /// Allocates nothing (except the message of an error). `runner`: the core-point test (most of
+  /// the cost) runs as tasks over chunks of the points; the result is the same either way.
   Result<DbscanStats> cluster(std::span<const Point3f> points, std::span<std::int32_t> labels,
-                              std::span<std::uint32_t> cluster_sizes);
+                              std::span<std::uint32_t> cluster_sizes, TaskRunner* runner = nullptr);
 
   [[nodiscard]] double eps_m() const { return eps_m_; }
   [[nodiscard]] std::int32_t min_points() const { return min_points_; }
@@ -60,6 +62,19 @@ class Dbscan {
   }
 
  private:
+  /// Chunks of the core-point test per lane of a runner (balance: bands are dense in parts).
+  static constexpr std::size_t kCoreChunksPerLane = 8;
+  struct CoreTask {
+    Dbscan* self;
+    std::span<const Point3f> points;
+    std::span<std::int32_t> labels;
+    std::size_t chunks;
+  };
+  static void core_task(void* context, std::size_t task, std::size_t lane);
+  /// Labels points [begin, end) kNoise and marks the core points among them.
+  void mark_core_points(std::span<const Point3f> points, std::span<std::int32_t> labels,
+                        std::size_t begin, std::size_t end);
+
   double eps_m_;
   std::int32_t min_points_;
   bool planar_;

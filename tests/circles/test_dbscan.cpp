@@ -140,6 +140,39 @@ TEST(Dbscan, EqualsBruteForceOracleOnRandomData) {
   EXPECT_GT(contested, 0u);
 }
 
+/// Runs the tasks last to first and claims three lanes: the chunks of the core-point test must
+/// not depend on the order they run in.
+class ReversedRunner final : public TaskRunner {
+ public:
+  [[nodiscard]] std::size_t lanes() const noexcept override { return 3; }
+  void run(std::size_t count, TaskFn fn, void* context) override {
+    for (std::size_t i = count; i > 0; --i) fn(context, i - 1, (i - 1) % 3);
+    tasks += count;
+  }
+  std::size_t tasks = 0;
+};
+
+TEST(Dbscan, CorePointsFoundAsTasksGiveTheSameLabels) {
+  for (std::uint64_t seed : {201u, 202u}) {
+    SCOPED_TRACE(seed);
+    auto pts = blobs(seed, 1500);
+    pts[3].x_m = std::numeric_limits<float>::infinity();
+    Dbscan dbscan(0.05, 8, pts.size());
+    std::vector<std::int32_t> alone(pts.size()), tasked(pts.size());
+    std::vector<std::uint32_t> sizes_alone(pts.size()), sizes_tasked(pts.size());
+    ASSERT_TRUE(dbscan.cluster(pts, alone, sizes_alone));
+    ReversedRunner runner;
+    const auto stats = dbscan.cluster(pts, tasked, sizes_tasked, &runner);
+    ASSERT_TRUE(stats);
+    EXPECT_GT(runner.tasks, 1u);
+    EXPECT_GT(stats->clusters, 1u);
+    EXPECT_EQ(tasked, alone);
+    EXPECT_EQ(sizes_tasked, sizes_alone);
+    std::size_t contested = 0;
+    EXPECT_EQ(tasked, oracle_dbscan(pts, 0.05f, 8, false, &contested));
+  }
+}
+
 TEST(Dbscan, BorderPointGoesToTheFirstClusterThatReachesIt) {
   // Two core groups 0.16 apart with one point between them, within eps of one point of each, so
   // not core itself: it must join cluster 0 (the group with the lower indices), wherever it sits in
