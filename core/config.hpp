@@ -152,6 +152,10 @@ struct TreeManagerConfig {
   /// `hectare` walk (seed 1).
   std::uint32_t max_cluster_points = 40'000'000;
   double realign_min_shift_m = 0.005;  ///< re-pose clusters only when a keyframe moved this much
+  /// Not in the paper: a reconstructed tree whose clusters all moved alike, within this much of
+  /// each other (axis points and points 10 m above them), keeps its result, moved (a rigid follow,
+  /// daemon only; see TreeManager::realign).
+  double rigid_follow_tolerance_m = 0.02;
 };
 
 /// Sec. III-D, the global terrain model.

@@ -321,7 +321,7 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
       const Point3d& lo = shift_low_[t];
       const Point3d& hi = shift_high_[t];
       if (std::hypot(hi.x_m - lo.x_m, hi.y_m - lo.y_m, hi.z_m - lo.z_m) <
-          config_.realign_min_shift_m) {
+          config_.rigid_follow_tolerance_m) {
         (void)rigid_moves_.try_push_back(
             {t, {0.5 * (lo.x_m + hi.x_m), 0.5 * (lo.y_m + hi.y_m), 0.5 * (lo.z_m + hi.z_m)}});
         ++trees_[t].follows_since_reconstruction;

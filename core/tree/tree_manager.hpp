@@ -98,11 +98,10 @@ class TreeManager {
   /// trees whose clusters changed (they need reconstruction again).
   /// follow_rigid_moves: a reconstructed tree that kept its clusters and whose clusters all moved
   /// by one translation (the shifts of their axis points and of points 10 m above them within
-  /// realign_min_shift_m of each other, the tolerance under which a move is ignored altogether;
-  /// every cluster re-posed) stays reconstructed, at most kMaxRigidFollows times in a row; its
-  /// translation is listed in rigid_moves() for the owner of its result to apply. A loop closure
-  /// moves most trees that way (docs/RUNTIME.md "Realigned trees"); only the relative motion of a
-  /// tree's clusters changes its stem.
+  /// rigid_follow_tolerance_m of each other; every cluster re-posed) stays reconstructed, at most
+  /// kMaxRigidFollows times in a row; its translation is listed in rigid_moves() for the owner of
+  /// its result to apply. A loop closure moves most trees that way (docs/RUNTIME.md "Realigned
+  /// trees"); only the relative motion of a tree's clusters changes its stem.
   std::uint32_t realign(const PoseGraphView& poses, bool follow_rigid_moves = false);
   struct RigidMove {
     std::uint32_t tree_id = 0;

@@ -466,6 +466,9 @@ const std::vector<Field>& schema() {
     s.push_back(real("tree_manager", "realign_min_shift_m",
                      SYLVA_AT(method.tree_manager.realign_min_shift_m), 0.0, 10.0,
                      "re-pose clusters when their keyframe moved at least this much"));
+    s.push_back(real("tree_manager", "rigid_follow_tolerance_m",
+                     SYLVA_AT(method.tree_manager.rigid_follow_tolerance_m), 0.0, 1.0,
+                     "a tree whose clusters moved alike within this keeps its result, moved"));
     // [global_terrain]
     s.push_back(real("global_terrain", "grid_resolution_m",
                      SYLVA_AT(method.global_terrain.grid_resolution_m), 0.01, 10.0,

@@ -179,9 +179,11 @@ TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed
     EXPECT_NEAR(m.shift_m.z_m, 0.0, 1e-6);
   }
 
-  // Version 3 moves the second payload 2 cm relative to the first: its clusters no longer agree
-  // with the first payload's, so every tree needs its reconstruction again.
-  PoseGraphView apart(3, {{1 * kS, moved(p1, 0.3, -0.1)}, {2 * kS, moved(p2, 0.32, -0.1)}});
+  // Version 3 moves the second payload 5 cm relative to the first (beyond the 2 cm of
+  // rigid_follow_tolerance_m): its clusters no longer agree with the first payload's, so every
+  // tree needs its reconstruction again.
+  ASSERT_LT(TreeManagerConfig{}.rigid_follow_tolerance_m, 0.05);
+  PoseGraphView apart(3, {{1 * kS, moved(p1, 0.3, -0.1)}, {2 * kS, moved(p2, 0.35, -0.1)}});
   changed = manager.realign(apart, true);
   EXPECT_EQ(changed, 3u);
   EXPECT_TRUE(manager.rigid_moves().empty());
