@@ -9,7 +9,9 @@
 # SYLVA_DOCS_SEEDS (accuracy study, "1,2,3"), SYLVA_DOCS_STUDY_SEEDS (the other studies, "1"),
 # SYLVA_DOCS_STUDY_SCENARIOS (the other studies, default SYLVA_DOCS_SCENARIOS),
 # SYLVA_DOCS_STUDY_ARGS (extra flags, e.g. "--reuse-runs" to keep results of an earlier run in
-# $SYLVA_DOCS_WORK/study); SYLVA_DOCS_SKIP_PERFORMANCE=1 leaves docs/PERFORMANCE.md alone.
+# $SYLVA_DOCS_WORK/study); SYLVA_DOCS_SKIP_PERFORMANCE=1 leaves docs/PERFORMANCE.md alone,
+# SYLVA_DOCS_SKIP_RESULTS=1 docs/RESULTS.md (the daemon runs then need the recordings at
+# $SYLVA_DOCS_WORK/sim-SCENARIO/recording.mcap, e.g. links to `sylva simulate` outputs).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 B=build/release
@@ -27,6 +29,7 @@ run() {  # run CMD...: prints the command and its output as a Markdown code bloc
   echo '```'
 }
 
+if [ "${SYLVA_DOCS_SKIP_RESULTS:-0}" != 1 ]; then
 {
   echo "# Results: accuracy against truth and against the paper"
   echo
@@ -116,8 +119,9 @@ run() {  # run CMD...: prints the command and its output as a Markdown code bloc
     echo "(not available in this build)"
   fi
 } > docs/RESULTS.md
+fi
 
-[ "${SYLVA_DOCS_SKIP_PERFORMANCE:-0}" = 1 ] && { echo "regenerate_docs: wrote docs/RESULTS.md"; exit 0; }
+[ "${SYLVA_DOCS_SKIP_PERFORMANCE:-0}" = 1 ] && { echo "regenerate_docs: done (docs/PERFORMANCE.md left alone)"; exit 0; }
 {
   echo "# Performance: speed and memory"
   echo
@@ -157,4 +161,4 @@ run() {  # run CMD...: prints the command and its output as a Markdown code bloc
     echo "(not available in this build)"
   fi
 } > docs/PERFORMANCE.md
-echo "regenerate_docs: wrote docs/RESULTS.md and docs/PERFORMANCE.md"
+echo "regenerate_docs: wrote docs/PERFORMANCE.md$([ "${SYLVA_DOCS_SKIP_RESULTS:-0}" = 1 ] || echo ' and docs/RESULTS.md')"
