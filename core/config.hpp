@@ -154,7 +154,8 @@ struct TreeManagerConfig {
   double realign_min_shift_m = 0.005;  ///< re-pose clusters only when a keyframe moved this much
   /// Not in the paper: a reconstructed tree whose clusters all moved alike, within this much of
   /// each other (axis points and points 10 m above them), keeps its result, moved (a rigid follow,
-  /// daemon only; see TreeManager::realign).
+  /// daemon only; see TreeManager::realign). The move applied is the centre of the shifts' box, so
+  /// each follow may leave up to half this of error; after four in a row the tree is rebuilt.
   double rigid_follow_tolerance_m = 0.02;
 };
 

@@ -37,7 +37,7 @@ struct SchedulerConfig {
   /// 0), whose output equals `sylva process`. Not in the paper.
   double reconstruction_budget_s = 2.0;
   /// A pose-graph update that moves a reconstructed tree's clusters all by one translation
-  /// (within tree_manager.realign_min_shift_m) moves its result instead of reconstructing it.
+  /// (within tree_manager.rigid_follow_tolerance_m) moves its result instead of reconstructing it.
   /// Not applied in lockstep replays, whose output equals `sylva process` (which reconstructs).
   /// Not in the paper.
   bool follow_rigid_moves = true;

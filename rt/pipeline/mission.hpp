@@ -73,7 +73,9 @@ struct MissionCounters {
   std::uint64_t clusters_rejected = 0;
   std::uint64_t reconstructions = 0;
   std::uint64_t reconstruction_failures = 0;
-  std::uint64_t voxel_dropped = 0;   ///< points without room in the voxel buffer or key range
+  /// Points without room in the voxel buffer (also in the accumulator's dropped_sink_full) or
+  /// outside its key range.
+  std::uint64_t voxel_dropped = 0;
   std::uint64_t voxels_thinned = 0;  ///< payload voxels beyond payload.max_points (thinned evenly)
   std::uint64_t payloads_restored = 0;      ///< taken from a tree store by resume()
   std::uint64_t scans_skipped_resumed = 0;  ///< scans a resumed mission had already processed
