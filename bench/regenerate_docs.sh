@@ -129,7 +129,7 @@ fi
   echo "Google Benchmark figures are CPU time per iteration; on a loaded machine compare ratios"
   echo "within one run rather than absolute numbers."
   echo
-  for b in terrain circles stem fileio lidar mcap motion sim; do
+  for b in terrain segmentation circles stem fileio lidar mcap motion sim; do
     if [ -x $B/bench/bench_$b ]; then
       echo "## bench_$b"
       echo
