@@ -2,24 +2,47 @@
 // curves, crowns and meshes, a trajectory, a plot outline, a 6 x 5 terrain with holes, points.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <string>
+#include <system_error>
 
 #include "drivers/export/marteloscope.hpp"
 
 namespace sylva::exports::test {
 
-inline std::string fresh_dir(const std::string& name) {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("sylva_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir.string();
-}
+/// A fresh, empty folder under the system's temporary directory, named after the test and the
+/// process; removed with everything in it when the test is over, unless the test failed (then it
+/// stays for inspection and its path is printed).
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& name)
+      : path_((std::filesystem::temp_directory_path() /
+               ("sylva_" + name + "_" + std::to_string(::getpid())))
+                  .string()) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() {
+    if (::testing::Test::HasFailure()) {
+      std::fprintf(stderr, "kept the failed test's folder %s\n", path_.c_str());
+      return;
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
 
 inline Marteloscope sample_marteloscope(const std::string& crs = "local",
                                         Point3d origin = {0, 0, 0}) {

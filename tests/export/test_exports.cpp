@@ -21,8 +21,8 @@
 namespace sylva::exports {
 namespace {
 
-using test::fresh_dir;
 using test::sample_marteloscope;
+using test::ScratchDir;
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -55,7 +55,8 @@ T get(const std::string& bytes, std::size_t at) {
 }
 
 TEST(AtomicFile, ReplacesWholeAndLeavesNoTemporary) {
-  const std::string dir = fresh_dir("atomic");
+  const ScratchDir scratch("atomic");
+  const std::string& dir = scratch.path();
   const std::string path = dir + "/a.txt";
   ASSERT_TRUE(write_file_atomically(path, std::string_view("first")));
   ASSERT_TRUE(write_file_atomically(path, std::string_view("second")));
@@ -69,7 +70,8 @@ TEST(AtomicFile, ReplacesWholeAndLeavesNoTemporary) {
 }
 
 TEST(TreesCsv, HasEveryTreeSpeciesAndPlotCoordinates) {
-  const std::string dir = fresh_dir("csv");
+  const ScratchDir scratch("csv");
+  const std::string& dir = scratch.path();
   const Marteloscope m = sample_marteloscope("EPSG:32633", {500000.0, 5000000.0, 100.0});
   ASSERT_TRUE(write_trees_csv(dir + "/trees.csv", m));
   std::istringstream in(slurp(dir + "/trees.csv"));
@@ -89,7 +91,8 @@ TEST(TreesCsv, HasEveryTreeSpeciesAndPlotCoordinates) {
 }
 
 TEST(MeshPly, HeaderCountsMatchParts) {
-  const std::string dir = fresh_dir("ply");
+  const ScratchDir scratch("ply");
+  const std::string& dir = scratch.path();
   const Marteloscope m = sample_marteloscope();
   ASSERT_TRUE(write_mesh_ply(dir + "/stems.ply", m.stem_meshes, m.origin_m));
   const std::string bytes = slurp(dir + "/stems.ply");
@@ -177,7 +180,8 @@ MiniLas read_mini_las(const std::string& bytes) {
 }
 
 TEST(TreesLas, IndependentReaderGetsPointsAndTreeIds) {
-  const std::string dir = fresh_dir("las");
+  const ScratchDir scratch("las");
+  const std::string& dir = scratch.path();
   const Marteloscope m = sample_marteloscope("local", {650000.0, 5800000.0, 300.0});
   ASSERT_TRUE(write_trees_las(dir + "/trees.las", m));
   const MiniLas l = read_mini_las(slurp(dir + "/trees.las"));
@@ -211,7 +215,8 @@ struct GdalDataset {
 };
 
 TEST(GeoPackage, LayersCountsAttributesAndCrs) {
-  const std::string dir = fresh_dir("gpkg");
+  const ScratchDir scratch("gpkg");
+  const std::string& dir = scratch.path();
   const Marteloscope m = sample_marteloscope("EPSG:32633", {500000.0, 5000000.0, 100.0});
   const std::string path = dir + "/marteloscope.gpkg";
   ASSERT_TRUE(write_geopackage(path, m));
@@ -268,7 +273,8 @@ TEST(GeoPackage, LayersCountsAttributesAndCrs) {
 }
 
 TEST(GeoPackage, LocalFrameHasNoCrsAndUnknownCrsFails) {
-  const std::string dir = fresh_dir("gpkg_local");
+  const ScratchDir scratch("gpkg_local");
+  const std::string& dir = scratch.path();
   ASSERT_TRUE(write_geopackage(dir + "/m.gpkg", sample_marteloscope("local")));
   {
     GdalDataset g(dir + "/m.gpkg", GDAL_OF_VECTOR);
@@ -285,7 +291,8 @@ TEST(GeoPackage, LocalFrameHasNoCrsAndUnknownCrsFails) {
 }
 
 TEST(DtmGeotiff, GeotransformNodataAndValues) {
-  const std::string dir = fresh_dir("tif");
+  const ScratchDir scratch("tif");
+  const std::string& dir = scratch.path();
   const Marteloscope m = sample_marteloscope("EPSG:32633", {500000.0, 5000000.0, 100.0});
   const std::string path = dir + "/dtm.tif";
   ASSERT_TRUE(write_dtm_geotiff(path, m));

@@ -16,8 +16,8 @@
 namespace sylva {
 namespace {
 
-using exports::test::fresh_dir;
 using exports::test::sample_marteloscope;
+using exports::test::ScratchDir;
 
 /// Checks that tags nest: returns "" when well-formed, else what broke.
 std::string check_tags(const std::string& html) {
@@ -53,18 +53,18 @@ std::size_t count(const std::string& text, const std::string& what) {
   return n;
 }
 
-std::string write_result_folder(const std::string& name) {
-  const std::string dir = fresh_dir(name);
+void write_result_folder(const std::string& dir) {
   const exports::Marteloscope m = sample_marteloscope();
   EXPECT_TRUE(exports::write_trees_csv(dir + "/trees.csv", m));
   EXPECT_TRUE(exports::write_stem_curve_csv(dir + "/stem_curve.csv", m));
   EXPECT_TRUE(exports::write_terrain_csv(dir + "/terrain.csv", m));
   EXPECT_TRUE(exports::write_trajectory_csv(dir + "/trajectory.csv", m));
-  return dir;
 }
 
 TEST(Report, WellFormedSelfContainedAndShowsEveryTree) {
-  const std::string dir = write_result_folder("report");
+  const ScratchDir scratch("report");
+  const std::string& dir = scratch.path();
+  write_result_folder(dir);
   ASSERT_TRUE(write_html_report(dir, {}));
   std::ifstream in(dir + "/report.html");
   std::stringstream s;
@@ -93,7 +93,9 @@ TEST(Report, WellFormedSelfContainedAndShowsEveryTree) {
 }
 
 TEST(Report, WithTruthDrawsTheScatter) {
-  const std::string dir = write_result_folder("report_truth");
+  const ScratchDir scratch("report_truth");
+  const std::string& dir = scratch.path();
+  write_result_folder(dir);
   const std::string truth = dir + "/truth";
   std::filesystem::create_directories(truth);
   {
@@ -112,7 +114,8 @@ TEST(Report, WithTruthDrawsTheScatter) {
 }
 
 TEST(Report, MissingTreesCsvIsAClearError) {
-  const std::string dir = fresh_dir("report_empty");
+  const ScratchDir scratch("report_empty");
+  const std::string& dir = scratch.path();
   const Status s = write_html_report(dir, {});
   ASSERT_FALSE(s);
   EXPECT_NE(s.error().message.find("trees.csv"), std::string::npos) << s.error().message;

@@ -27,7 +27,8 @@ using test::synthetic_store;
 using test::SyntheticTree;
 
 TEST(StoreReplay, RebuildsTreesAndWritesEveryExport) {
-  const std::string dir = exports::test::fresh_dir("replay");
+  const exports::test::ScratchDir scratch("replay");
+  const std::string& dir = scratch.path();
   const store::StoreContents contents = synthetic_store(dir + "/store");
   ASSERT_EQ(contents.payloads.size(), 3u);
   SylvaConfig config;
@@ -79,7 +80,8 @@ TEST(StoreReplay, RebuildsTreesAndWritesEveryExport) {
 }
 
 TEST(StoreReplay, RebuildFromStoreFolderReadsTheAttributes) {
-  const std::string dir = exports::test::fresh_dir("replay_meta");
+  const exports::test::ScratchDir scratch("replay_meta");
+  const std::string& dir = scratch.path();
   synthetic_store(dir + "/store");
   {
     auto s = store::TreeStore::open(dir + "/store");
@@ -99,7 +101,8 @@ TEST(StoreReplay, RebuildFromStoreFolderReadsTheAttributes) {
 
 // A daemon restarted on a store (sylva run --store): the Mission continues the stored mission.
 TEST(MissionResume, RestoresTheStoredTreesAndSkipsTheirScans) {
-  const std::string dir = exports::test::fresh_dir("resume");
+  const exports::test::ScratchDir scratch("resume");
+  const std::string& dir = scratch.path();
   const store::StoreContents contents = synthetic_store(dir + "/store");
   SylvaConfig config;
   MissionOptions options;
@@ -141,7 +144,8 @@ TEST(MissionResume, RestoresTheStoredTreesAndSkipsTheirScans) {
 }
 
 TEST(MissionResume, ResumePointReadsTheMetaAndNamesABadValue) {
-  const std::string dir = exports::test::fresh_dir("resume_point");
+  const exports::test::ScratchDir scratch("resume_point");
+  const std::string& dir = scratch.path();
   synthetic_store(dir + "/store");
   auto s = store::TreeStore::open(dir + "/store");
   ASSERT_TRUE(s);

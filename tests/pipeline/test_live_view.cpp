@@ -27,7 +27,8 @@ std::size_t occurrences(const std::string& text, const std::string& what) {
 }
 
 TEST(LiveView, ReconstructedTreesAreTheExportsTreesWithTheirDbh) {
-  const std::string dir = exports::test::fresh_dir("live_view_reco");
+  const exports::test::ScratchDir scratch("live_view_reco");
+  const std::string& dir = scratch.path();
   const store::StoreContents contents = test::synthetic_store(dir + "/store");
   SylvaConfig config;
   ReplayedMission mission;
@@ -64,7 +65,8 @@ TEST(LiveView, ReconstructedTreesAreTheExportsTreesWithTheirDbh) {
 }
 
 TEST(LiveView, WaitingTreesCarryTheCoverageStillMissing) {
-  const std::string dir = exports::test::fresh_dir("live_view_wait");
+  const exports::test::ScratchDir scratch("live_view_wait");
+  const std::string& dir = scratch.path();
   const store::StoreContents contents = test::synthetic_store(dir + "/store");
   SylvaConfig config;
   config.method.reconstruction.coverage_distance_m = 500.0;  // never met: nothing reconstructed
@@ -99,7 +101,8 @@ TEST(LiveView, WaitingTreesCarryTheCoverageStillMissing) {
 }
 
 TEST(LiveView, StatusReportsTheDeadlineDropsDegradationAndDisk) {
-  const std::string dir = exports::test::fresh_dir("live_view_status");
+  const exports::test::ScratchDir scratch("live_view_status");
+  const std::string& dir = scratch.path();
   const store::StoreContents contents = test::synthetic_store(dir + "/store");
   SylvaConfig config;
   ReplayedMission mission;
@@ -172,7 +175,8 @@ TEST(LiveView, TerrainIsAveragedDownToTheConfiguredCells) {
 }
 
 TEST(LiveView, TrajectoryIsThinnedButKeepsTheCurrentPosition) {
-  const std::string dir = exports::test::fresh_dir("live_view_path");
+  const exports::test::ScratchDir scratch("live_view_path");
+  const std::string& dir = scratch.path();
   const store::StoreContents contents = test::synthetic_store(dir + "/store");
   SylvaConfig config;
   ReplayedMission mission;

@@ -14,16 +14,12 @@
 #include <set>
 
 #include "drivers/store/tree_store.hpp"
+#include "tests/export/export_fixture.hpp"
 
 namespace sylva::store {
 namespace {
 
-std::string fresh_dir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("sylva_store_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  return dir.string();
-}
+using exports::test::ScratchDir;
 
 /// A deterministic payload record for index i (so a reader can check it bit for bit).
 PayloadRecord make_record(std::uint64_t i, std::size_t cluster_points = 300) {
@@ -85,7 +81,8 @@ bool same_points(const std::vector<Point3f>& a, const std::vector<Point3f>& b) {
 }
 
 TEST(TreeStore, RoundTripAndDuplicateStamp) {
-  const std::string dir = fresh_dir("roundtrip");
+  const ScratchDir scratch("store_roundtrip");
+  const std::string& dir = scratch.path();
   {
     auto store = TreeStore::open(dir);
     ASSERT_TRUE(store) << store.error().describe();
@@ -127,7 +124,8 @@ TEST(TreeStore, Crc32KnownValue) {
 }
 
 TEST(TreeStore, SigkillAtTwentyRandomMomentsLosesNothingAcknowledged) {
-  const std::string dir = fresh_dir("kill");
+  const ScratchDir scratch("store_kill");
+  const std::string& dir = scratch.path();
   std::mt19937 rng(20240);
   std::uniform_int_distribution<int> delay_us(0, 30'000);
   std::uint64_t acknowledged = 0;  // indices [0, acknowledged) were acknowledged by some child
@@ -192,7 +190,8 @@ TEST(TreeStore, SigkillAtTwentyRandomMomentsLosesNothingAcknowledged) {
 }
 
 TEST(TreeStore, DiskFullIsReportedAndLosesNothingStored) {
-  const std::string dir = fresh_dir("full");
+  const ScratchDir scratch("store_full");
+  const std::string& dir = scratch.path();
   {
     auto store = TreeStore::open(dir);
     ASSERT_TRUE(store);
