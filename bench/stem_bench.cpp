@@ -41,19 +41,29 @@ void BM_ReconstructItsmeTree(benchmark::State& state) {
 BENCHMARK(BM_ReconstructItsmeTree)->Unit(benchmark::kMillisecond);
 
 void BM_ConvexHullBall(benchmark::State& state) {
+  // Arguments: points, and the prefilter off (0) or on (1); compare the pairs within one run.
   const auto n = static_cast<std::size_t>(state.range(0));
+  const bool prefilter = state.range(1) != 0;
   std::mt19937_64 rng(3);
   std::normal_distribution<double> g(0.0, 1.0);
   std::vector<Point3d> points;
   for (std::size_t i = 0; i < n; ++i) points.push_back({3 * g(rng), 3 * g(rng), 12 + 2 * g(rng)});
   ConvexHull3 hull(n);
   for (auto _ : state) {
-    Status status = hull.compute(points);
+    Status status = hull.compute(points, prefilter);
     benchmark::DoNotOptimize(status);
   }
   state.counters["faces"] = static_cast<double>(hull.faces().size());
+  state.counters["points_kept"] = static_cast<double>(hull.points().size());
 }
-BENCHMARK(BM_ConvexHullBall)->Arg(2'000)->Arg(20'000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ConvexHullBall)
+    ->Args({2'000, 0})
+    ->Args({2'000, 1})
+    ->Args({20'000, 0})
+    ->Args({20'000, 1})
+    ->Args({200'000, 0})
+    ->Args({200'000, 1})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_AssignToAxes(benchmark::State& state) {
   std::mt19937_64 rng(4);

@@ -27,19 +27,22 @@ struct HullFace {
 };
 
 /// Incremental convex hull in 3-D (Clarkson-Shor style, visibility by plane tests, horizon by
-/// directed edges). O(n * faces); every buffer is sized for `max_points` at construction, so
-/// compute() allocates nothing.
+/// directed edges). O(n * faces), after an Akl-Toussaint prefilter that leaves out the points
+/// deep inside the polytope of 26 extreme points; every buffer is sized for `max_points` at
+/// construction, so compute() allocates nothing.
 class ConvexHull3 {
  public:
   explicit ConvexHull3(std::size_t max_points);
 
   /// Computes the hull of `points`. kCapacity if there are more than max_points. Fewer than four
   /// points, or all of them (nearly) coplanar, give an empty, degenerate hull of volume 0.
-  Status compute(std::span<const Point3d> points);
+  /// `prefilter` = false builds from every point (the reference the prefilter is tested against).
+  Status compute(std::span<const Point3d> points, bool prefilter = true);
 
   [[nodiscard]] bool degenerate() const { return degenerate_; }
   [[nodiscard]] std::span<const HullFace> faces() const { return faces_.span(); }
-  /// The input points (as stored), indexed by the faces.
+  /// The points the hull was built from, indexed by the faces: the input in its order, less the
+  /// ones the prefilter proved interior.
   [[nodiscard]] std::span<const Point3d> points() const { return points_.span(); }
   /// Enclosed volume, m^3 (0 when degenerate).
   [[nodiscard]] double volume_m3() const;
@@ -47,13 +50,18 @@ class ConvexHull3 {
   [[nodiscard]] std::size_t vertex_count() const;
 
  private:
-  bool make_face(std::uint32_t a, std::uint32_t b, std::uint32_t c, HullFace& out) const;
+  /// Copies into points_ the input points that are not deep inside the extremes' polytope.
+  void prefilter(std::span<const Point3d> points);
 
   FixedVector<Point3d> points_;
   FixedVector<HullFace> faces_;
   FixedVector<std::uint8_t> visible_;          // per face, during one insertion
   FixedVector<std::uint32_t> horizon_;         // directed edges (u, v), flattened
   mutable FixedVector<std::uint8_t> is_used_;  // per point, for vertex_count()
+  FixedVector<Point3d> filter_points_;         // the prefilter's extreme points, their hull
+  FixedVector<HullFace> filter_faces_;
+  FixedVector<std::uint8_t> filter_visible_;
+  FixedVector<std::uint32_t> filter_horizon_;
   double eps_m_ = 0.0;
   bool degenerate_ = true;
 };

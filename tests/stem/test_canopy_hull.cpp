@@ -96,6 +96,51 @@ TEST(ConvexHull3, RandomCloudsAgainstOracle) {
   }
 }
 
+TEST(ConvexHull3, ThePrefilterLeavesTheHullAsItIs) {
+  // A crown-like cloud: a dense ellipsoid, mostly interior, with a rough surface and outliers.
+  std::mt19937_64 rng(kSeed + 2);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Point3d> points;
+  while (points.size() < 20'000) {
+    const double x = u(rng), y = u(rng), z = u(rng);
+    const double r2 = x * x + y * y + z * z;
+    if (r2 > 1.0) continue;
+    const double s = r2 > 0.8 ? 1.0 + 0.05 * u(rng) : 1.0;  // a shell of +-5 % roughness
+    points.push_back({3.0 * s * x + 1.0, 2.0 * s * y - 4.0, 2.5 * s * z + 9.0});
+  }
+  for (int i = 0; i < 20; ++i) points.push_back({6.0 * u(rng), 6.0 * u(rng), 9.0 + 5.0 * u(rng)});
+  ConvexHull3 reference(points.size()), filtered(points.size());
+  ASSERT_TRUE(reference.compute(points, false).ok());
+  ASSERT_TRUE(filtered.compute(points).ok());
+  EXPECT_EQ(reference.points().size(), points.size());
+  EXPECT_LT(filtered.points().size(), points.size() / 4) << "the prefilter left out too little";
+  EXPECT_EQ(filtered.vertex_count(), reference.vertex_count());
+  EXPECT_NEAR(filtered.volume_m3(), reference.volume_m3(), 1e-9 * reference.volume_m3());
+  expect_valid_hull(filtered, points);
+  // The projected area against gift wrapping over every point (no prefilter, no sorting).
+  std::size_t start = 0;
+  for (std::size_t i = 1; i < points.size(); ++i) {
+    if (points[i].x_m < points[start].x_m) start = i;
+  }
+  double twice_area = 0.0;
+  std::size_t current = start;
+  do {
+    std::size_t next = (current + 1) % points.size();
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Point3d &o = points[current], &a = points[next], &b = points[i];
+      if ((a.x_m - o.x_m) * (b.y_m - o.y_m) - (a.y_m - o.y_m) * (b.x_m - o.x_m) < 0.0) next = i;
+    }
+    twice_area += points[current].x_m * points[next].y_m - points[next].x_m * points[current].y_m;
+    current = next;
+  } while (current != start);
+  std::vector<Point3d> sorted(points.size()), chain(2 * points.size() + 1);
+  EXPECT_NEAR(projected_hull_area_m2(points, sorted, chain), 0.5 * std::abs(twice_area),
+              1e-9 * std::abs(twice_area));
+  std::printf("prefilter kept %zu of %zu points; %zu vertices, volume %.6f m^3\n",
+              filtered.points().size(), points.size(), filtered.vertex_count(),
+              filtered.volume_m3());
+}
+
 TEST(ConvexHull3, DegenerateInputs) {
   ConvexHull3 hull(100);
   const std::vector<Point3d> three = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
