@@ -7,6 +7,23 @@
 
 namespace sylva {
 
+namespace {
+
+/// Squared horizontal distance from p to the axis at p's height.
+double axis_distance_sq(const BandCylinder& axis, const Point3f& p) {
+  const Point3d c = axis_at_height(axis, p.z_m);
+  const double dx = p.x_m - c.x_m, dy = p.y_m - c.y_m;
+  return dx * dx + dy * dy;
+}
+
+/// The nearest-axis order: the smaller distance, and on a tie the lower index, so that any order
+/// of visiting the axes (the index's rings, or all of them in turn) finds the same one.
+bool nearer(double d2, std::int32_t index, double best_d2, std::int32_t best_index) {
+  return d2 < best_d2 || (d2 == best_d2 && index < best_index);
+}
+
+}  // namespace
+
 std::size_t suppress_non_maxima(std::span<CylinderCandidate> candidates, double reference_height_m,
                                 double nms_radius_m, FixedVector<BandCylinder>& kept,
                                 std::uint32_t& overflow) {
@@ -139,11 +156,9 @@ std::int32_t AxisIndex::nearest(const Point3f& p, double max_distance_m) const {
     const auto cell = static_cast<std::size_t>(j * nx_ + i);
     for (std::uint32_t e = cell_start_[cell]; e < cell_start_[cell + 1]; ++e) {
       const std::uint32_t a = entries_[e];
-      const Point3d c = axis_at_height(axes_[a], p.z_m);
-      const double dx = p.x_m - c.x_m, dy = p.y_m - c.y_m;
-      const double d2 = dx * dx + dy * dy;
+      const double d2 = axis_distance_sq(axes_[a], p);
       const auto index = static_cast<std::int32_t>(a);
-      if (d2 < best || (d2 == best && index < best_axis)) {
+      if (nearer(d2, index, best, best_axis)) {
         best = d2;
         best_axis = index;
       }
@@ -200,12 +215,11 @@ AssignmentStats assign_to_axes(std::span<const Point3f> points, std::span<const 
     double best = std::numeric_limits<double>::infinity();
     std::int32_t best_axis = -1;
     for (std::size_t a = 0; a < axes.size(); ++a) {
-      const Point3d c = axis_at_height(axes[a], p.z_m);
-      const double dx = p.x_m - c.x_m, dy = p.y_m - c.y_m;
-      const double d2 = dx * dx + dy * dy;
-      if (d2 < best) {  // strict: equal distances keep the lower index
+      const double d2 = axis_distance_sq(axes[a], p);
+      const auto axis = static_cast<std::int32_t>(a);
+      if (nearer(d2, axis, best, best_axis)) {
         best = d2;
-        best_axis = static_cast<std::int32_t>(a);
+        best_axis = axis;
       }
     }
     if (best_axis >= 0 && best <= max_d2) {

@@ -77,13 +77,14 @@ void print_summary(const Mission& mission, double seconds) {
   if (a.points_in > 0) {
     std::printf(
         "  points: %llu in; dropped %llu non-finite, %llu too close, %llu beyond range, %llu "
-        "without odometry, %llu cropped\n",
+        "without odometry, %llu cropped, %llu without room in the scan or voxel buffer\n",
         static_cast<unsigned long long>(a.points_in),
         static_cast<unsigned long long>(a.dropped_non_finite),
         static_cast<unsigned long long>(a.dropped_min_range),
         static_cast<unsigned long long>(a.dropped_max_range),
         static_cast<unsigned long long>(a.dropped_no_odometry),
-        static_cast<unsigned long long>(a.dropped_crop));
+        static_cast<unsigned long long>(a.dropped_crop),
+        static_cast<unsigned long long>(a.dropped_sink_full));
   }
 }
 
