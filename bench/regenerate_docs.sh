@@ -70,10 +70,20 @@ if [ "${SYLVA_DOCS_SKIP_RESULTS:-0}" != 1 ]; then
   echo
   echo "## Real plots (no reference)"
   echo
-  for p in treels_pine_plot.las spanner_mls_clip.las; do
+  echo "The spanner MLS clip is far sparser than a payload: with the paper's segmentation values it"
+  echo "has no stem (the first run says why), with the sparse-cloud preset it has the trees below"
+  echo "(docs/SEGMENTATION.md, \"Sparse clouds\")."
+  echo
+  for spec in "treels_pine_plot.las:" "spanner_mls_clip.las:" "spanner_mls_clip.las:config/sparse_cloud.toml"; do
+    IFS=: read -r p preset <<< "$spec"
     if [ -f "$DATA/plots/$p" ]; then
-      run "$SYLVA" process --cloud "$DATA/plots/$p" --out "$OUT/${p%.las}"
-      echo; echo "First trees of \`$OUT/${p%.las}/trees.csv\`:"; echo '```'; head -8 "$OUT/${p%.las}/trees.csv"; echo '```'
+      out="$OUT/${p%.las}${preset:+-sparse}"
+      if [ -n "$preset" ]; then
+        run "$SYLVA" process --cloud "$DATA/plots/$p" --out "$out" --config "$preset"
+      else
+        run "$SYLVA" process --cloud "$DATA/plots/$p" --out "$out"
+      fi
+      echo; echo "First trees of \`$out/trees.csv\`:"; echo '```'; head -8 "$out/trees.csv"; echo '```'
     fi
   done
   echo

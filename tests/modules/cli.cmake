@@ -52,3 +52,11 @@ sylva_cli_test(decode_vlp16_position_packets 0
 sylva_cli_test(decode_vlp16_position_port_off 0
   "packets: 4 on port 2368, 3 on other ports, 0 of another size, 0 invalid"
   decode --pcap ${F}/vlp16_with_position.pcap --sensor vlp16 --position-port 0 --out ${CMAKE_CURRENT_BINARY_DIR}/vlp16_position_off.ply)
+
+# A sparse registered cloud: the paper's segmentation finds nothing and says so; the sparse-cloud
+# preset finds plausible trees (skipped without ../shared/data).
+add_test(NAME cli.process_sparse_cloud
+         COMMAND ${CMAKE_COMMAND} -DSYLVA=$<TARGET_FILE:sylva> -DDATA=${SYLVA_SHARED_DATA}
+                 -DPRESET=${PROJECT_SOURCE_DIR}/config/sparse_cloud.toml
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/sparse_cloud -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/sparse_cloud.cmake)
+set_tests_properties(cli.process_sparse_cloud PROPERTIES LABELS "unit;cli" SKIP_REGULAR_EXPRESSION "SKIPPED:")

@@ -1,0 +1,48 @@
+# sylva process --cloud on the sparse spanner MLS clip (../shared/data/plots/spanner_mls_clip.las):
+# the embedded (paper) configuration finds no stem and says why and what to use; the sparse-cloud
+# preset finds plausible trees. No reference exists, so "plausible" is a forester's range: at least
+# 8 trees, DBH 0.1-1.0 m and height 10-40 m on at least 80 % of them (ponderosa pines).
+#   cmake -DSYLVA=... -DDATA=... -DPRESET=... -DOUT=... -P sparse_cloud.cmake
+set(cloud "${DATA}/plots/spanner_mls_clip.las")
+if(NOT EXISTS "${cloud}")
+  message("SKIPPED: needs ${cloud}: not found")
+  return()
+endif()
+execute_process(COMMAND ${SYLVA} process --cloud ${cloud} --out ${OUT}/default --no-clouds
+                RESULT_VARIABLE status OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT status EQUAL 0)
+  message(FATAL_ERROR "default configuration: exit status ${status}\n${out}${err}")
+endif()
+if(NOT out MATCHES "0 clusters, 0 trees.*no stem found in .*spanner_mls_clip.las.*--config config/sparse_cloud.toml")
+  message(FATAL_ERROR "default configuration: expected no stem and the preset's hint\n${out}${err}")
+endif()
+execute_process(COMMAND ${SYLVA} process --cloud ${cloud} --out ${OUT}/preset --no-clouds --config ${PRESET}
+                RESULT_VARIABLE status OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT status EQUAL 0)
+  message(FATAL_ERROR "preset: exit status ${status}\n${out}${err}")
+endif()
+if(out MATCHES "no stem found")
+  message(FATAL_ERROR "preset: the hint must not show when stems are found\n${out}")
+endif()
+file(STRINGS "${OUT}/preset/trees.csv" rows)
+list(POP_FRONT rows header)
+string(REPLACE "," ";" columns "${header}")
+list(FIND columns dbh_m dbh_col)
+list(FIND columns height_m height_col)
+set(trees 0)
+set(plausible 0)
+foreach(row IN LISTS rows)
+  string(REPLACE "," ";" fields "${row}")
+  list(GET fields ${dbh_col} dbh)
+  list(GET fields ${height_col} height)
+  math(EXPR trees "${trees} + 1")
+  if(NOT dbh STREQUAL "" AND dbh GREATER_EQUAL 0.1 AND dbh LESS_EQUAL 1.0 AND height GREATER_EQUAL 10
+     AND height LESS_EQUAL 40)
+    math(EXPR plausible "${plausible} + 1")
+  endif()
+endforeach()
+math(EXPR needed "(${trees} * 8 + 9) / 10")
+message("preset: ${trees} trees, ${plausible} with DBH 0.1-1.0 m and height 10-40 m")
+if(trees LESS 8 OR plausible LESS needed)
+  message(FATAL_ERROR "preset: ${trees} trees (>= 8 expected), ${plausible} plausible (>= ${needed})\n${out}")
+endif()
