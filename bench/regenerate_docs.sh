@@ -70,7 +70,7 @@ if [ "${SYLVA_DOCS_SKIP_RESULTS:-0}" != 1 ]; then
   echo
   echo "## Real plots (no reference)"
   echo
-  echo "The spanner MLS clip is far sparser than a payload: with the paper's segmentation values it"
+  echo "The spanner MLS clip is far sparser than a payload: with the default segmentation values it"
   echo "has no stem (the first run says why), with the sparse-cloud preset it has the trees below"
   echo "(docs/SEGMENTATION.md, \"Sparse clouds\")."
   echo

@@ -230,7 +230,7 @@ void ConvexHull3::prefilter(std::span<const Point3d> points) {
   }
 }
 
-Status ConvexHull3::compute(std::span<const Point3d> points, bool prefilter) {
+Status ConvexHull3::compute(std::span<const Point3d> points, bool use_prefilter) {
   points_.clear();
   faces_.clear();
   degenerate_ = true;
@@ -239,8 +239,8 @@ Status ConvexHull3::compute(std::span<const Point3d> points, bool prefilter) {
                                           " points, capacity " +
                                           std::to_string(points_.capacity()));
   }
-  if (prefilter && points.size() >= kFilterMinPoints) {
-    this->prefilter(points);
+  if (use_prefilter && points.size() >= kFilterMinPoints) {
+    prefilter(points);
   } else {
     for (const Point3d& p : points) (void)points_.try_push_back(p);
   }

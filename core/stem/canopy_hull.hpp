@@ -36,8 +36,9 @@ class ConvexHull3 {
 
   /// Computes the hull of `points`. kCapacity if there are more than max_points. Fewer than four
   /// points, or all of them (nearly) coplanar, give an empty, degenerate hull of volume 0.
-  /// `prefilter` = false builds from every point (the reference the prefilter is tested against).
-  Status compute(std::span<const Point3d> points, bool prefilter = true);
+  /// `use_prefilter` = false builds from every point (the reference the prefilter is tested
+  /// against).
+  Status compute(std::span<const Point3d> points, bool use_prefilter = true);
 
   [[nodiscard]] bool degenerate() const { return degenerate_; }
   [[nodiscard]] std::span<const HullFace> faces() const { return faces_.span(); }

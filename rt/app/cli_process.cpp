@@ -205,8 +205,8 @@ int run_process(const ProcessArgs& args) {
     std::printf(
         "  no stem found in %s: no height band held a cylinder of at least "
         "segmentation.min_cluster_points = %d points, each core point with "
-        "segmentation.dbscan_min_points = %d neighbours within dbscan_eps_m = %.2f m. These are "
-        "the paper's values, for payloads integrated over 20 m of walk at 1 cm voxels; a sparser "
+        "segmentation.dbscan_min_points = %d neighbours within dbscan_eps_m = %.2f m. The "
+        "defaults suit payloads integrated over 20 m of walk at 1 cm voxels; a sparser "
         "cloud (a few points per 10 cm of stem) needs the sparse-cloud preset: --config "
         "config/sparse_cloud.toml (docs/SEGMENTATION.md, \"Sparse clouds\")\n",
         args.cloud.c_str(), seg.min_cluster_points, seg.dbscan_min_points, seg.dbscan_eps_m);
