@@ -102,6 +102,15 @@ struct ReconstructionConfig {
   /// the caliper limit of an inventory (10 cm) less 2 cm of measurement margin. Saplings and
   /// regeneration are stems too, but no forester lists them. 0 lists every tree.
   double min_listed_dbh_m = 0.08;
+  /// Not in the paper: a reconstructed tree whose DBH estimate (as the caliper limit's) is below
+  /// sapling_max_dbh_m and whose stem stack ends below sapling_max_stem_height_m above the
+  /// terrain is counted but not listed. The
+  /// understorey's saplings (1 to 5 cm, at most ~6 m tall) read 8 to 16 cm where the odometry's
+  /// drift inside a payload smears them (docs/RESULTS_LOG.md), and their stems end where they
+  /// do; an inventory tree's stem is tracked well above 5 m. A thicker stub stays listed.
+  /// 0 for either disables the rule.
+  double sapling_max_stem_height_m = 5.0;
+  double sapling_max_dbh_m = 0.20;
   CircleFitterKind fitter = CircleFitterKind::kRht;
   double canopy_min_height_m = 2.0;             ///< above the global terrain
   double canopy_axis_distance_diameters = 2.0;  ///< farther than this many diameters from the axis

@@ -30,12 +30,13 @@ struct ProcessArgs {
 };
 
 void print_summary(const Mission& mission, double seconds) {
-  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0, unlisted = 0;
+  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0, below_caliper = 0, saplings = 0;
   double dbh_sum = 0;
   for (const TreeRecord& t : mission.trees().trees()) {
     if (!t.alive) continue;
-    if (!mission.listed(t)) {
-      ++unlisted;
+    const TreeListing listing = mission.listing(t);
+    if (listing != TreeListing::kListed) {
+      ++(listing == TreeListing::kSapling ? saplings : below_caliper);
       continue;
     }
     ++alive;
@@ -50,9 +51,11 @@ void print_summary(const Mission& mission, double seconds) {
   const MissionCounters& c = mission.counters();
   std::printf(
       "sylva process: %llu payloads, %llu clusters, %u trees (%u reconstructed, %u with DBH, mean "
-      "DBH %.3f m) in %.1f s; %u thinner stems below the caliper limit not listed\n",
+      "DBH %.3f m) in %.1f s; not listed: %u thinner stems below the caliper limit, %u short "
+      "thin stems (saplings)\n",
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
-      alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, unlisted);
+      alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, below_caliper,
+      saplings);
   std::printf(
       "  tree database: %llu of %llu cluster points stored (tree_manager.max_cluster_points)\n",
       static_cast<unsigned long long>(mission.trees().stored_points()),

@@ -398,6 +398,12 @@ const std::vector<Field>& schema() {
     s.push_back(real("reconstruction", "min_listed_dbh_m",
                      SYLVA_AT(method.reconstruction.min_listed_dbh_m), 0.0, 2.0,
                      "trees with a smaller DBH estimate are not listed (caliper limit)"));
+    s.push_back(real("reconstruction", "sapling_max_stem_height_m",
+                     SYLVA_AT(method.reconstruction.sapling_max_stem_height_m), 0.0, 100.0,
+                     "a tree thinner than sapling_max_dbh_m whose stem ends lower is not listed"));
+    s.push_back(real("reconstruction", "sapling_max_dbh_m",
+                     SYLVA_AT(method.reconstruction.sapling_max_dbh_m), 0.0, 2.0,
+                     "... (a sapling; 0 for either disables the rule)"));
     s.push_back(choice<CircleFitterKind>("reconstruction", "fitter",
                                          SYLVA_AT(method.reconstruction.fitter),
                                          {{"rht", CircleFitterKind::kRht},

@@ -630,7 +630,7 @@ Status Mission::resume(const store::StoreContents& contents, StampNs resume_afte
   return {};
 }
 
-bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
+TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
                          const ReconstructionConfig& config) {
   // The caliper reads the measured DBH. The segmentation radius (one payload's two-circle
   // cylinder, at least segmentation.min_radius_m) is the estimate only of a tree without one: a
@@ -638,12 +638,21 @@ bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
   // stem's own breast-height circle.
   const bool measured = result != nullptr && result->reconstructed && result->traits.has_dbh;
   const double estimate_m = measured ? result->traits.dbh_m : 2.0 * tree.mean_radius_m;
-  return estimate_m >= config.min_listed_dbh_m;
+  if (estimate_m < config.min_listed_dbh_m) return TreeListing::kBelowCaliper;
+  // A smeared sapling passes the caliper but its stem ends at its top, a few metres up. Only a
+  // reconstructed stem has a height to read; a tree not yet reconstructed waits for it.
+  const bool stack = result != nullptr && result->reconstructed;
+  if (stack && config.sapling_max_stem_height_m > 0.0 && config.sapling_max_dbh_m > 0.0 &&
+      estimate_m < config.sapling_max_dbh_m &&
+      result->traits.stem_height_m < config.sapling_max_stem_height_m) {
+    return TreeListing::kSapling;
+  }
+  return TreeListing::kListed;
 }
 
-bool Mission::listed(const TreeRecord& tree) const {
+TreeListing Mission::listing(const TreeRecord& tree) const {
   const TreeResult* result = tree.id < results_.size() ? &results_[tree.id] : nullptr;
-  return listed_in_tree_list(tree, result, config_.method.reconstruction);
+  return tree_listing(tree, result, config_.method.reconstruction);
 }
 
 Status Mission::write_timings(const std::string& directory) const {

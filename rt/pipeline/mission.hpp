@@ -40,12 +40,26 @@ struct TreeResult {
   double coverage_deg = 0.0;
 };
 
-/// The tree list's caliper limit: whether a tree is listed. Its DBH estimate (the reconstructed
-/// DBH when `result` has one, else twice its mean segmentation radius) must reach
-/// reconstruction.min_listed_dbh_m. The one place of the rule (the mission, the exports and
-/// `sylva process`'s summary all ask it).
-[[nodiscard]] bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
+/// Whether a tree goes into the tree list, and if not why.
+enum class TreeListing {
+  kListed,
+  kBelowCaliper,  ///< DBH estimate below reconstruction.min_listed_dbh_m
+  kSapling,       ///< reconstructed, thinner than sapling_max_dbh_m, its stem stack ending
+                  ///< below sapling_max_stem_height_m
+};
+
+/// The tree list's rules. The caliper limit: the tree's DBH estimate (the reconstructed DBH when
+/// `result` has one, else twice its mean segmentation radius) must reach
+/// reconstruction.min_listed_dbh_m. The sapling rule, only for a reconstructed tree (one with a
+/// stem stack): a DBH estimate below reconstruction.sapling_max_dbh_m with a stack that ends
+/// below reconstruction.sapling_max_stem_height_m is a sapling. The one place of the rules (the
+/// mission, the exports and `sylva process`'s summary all ask it).
+[[nodiscard]] TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
                                        const ReconstructionConfig& config);
+[[nodiscard]] inline bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
+                                              const ReconstructionConfig& config) {
+  return tree_listing(tree, result, config) == TreeListing::kListed;
+}
 
 /// Wall time of one payload's stages, milliseconds.
 struct PayloadTiming {
@@ -185,9 +199,11 @@ class Mission {
   [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
   /// Heap allocations of the segmentation pool's helper threads (steady-state from their start).
   [[nodiscard]] std::uint64_t helper_allocations() const noexcept;
-  /// Whether the tree goes into the tree list: its DBH estimate (the larger of the reconstructed
-  /// DBH and twice its mean segmentation radius) reaches reconstruction.min_listed_dbh_m.
-  [[nodiscard]] bool listed(const TreeRecord& tree) const;
+  /// Whether the tree goes into the tree list, and if not why (tree_listing's rules).
+  [[nodiscard]] TreeListing listing(const TreeRecord& tree) const;
+  [[nodiscard]] bool listed(const TreeRecord& tree) const {
+    return listing(tree) == TreeListing::kListed;
+  }
   /// Coverage of a tree under the current poses (for exports).
   [[nodiscard]] Coverage coverage(std::uint32_t tree_id) {
     return tree_manager_.coverage(tree_id, poses_);

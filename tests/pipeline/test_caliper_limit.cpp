@@ -1,5 +1,6 @@
-// The tree list's caliper limit (listed_in_tree_list): the measured DBH decides; the segmentation
-// radius only stands in for a tree without one.
+// The tree list's rules (tree_listing): the caliper limit, where the measured DBH decides and the
+// segmentation radius only stands in for a tree without one; and the sapling rule, a thin measured
+// stem whose stack ends low.
 #include <gtest/gtest.h>
 
 #include "rt/pipeline/mission.hpp"
@@ -7,11 +8,12 @@
 namespace sylva {
 namespace {
 
-TreeResult reconstructed_with_dbh(double dbh_m) {
+TreeResult reconstructed_with_dbh(double dbh_m, double stem_height_m = 12.0) {
   TreeResult r;
   r.reconstructed = true;
   r.traits.has_dbh = true;
   r.traits.dbh_m = dbh_m;
+  r.traits.stem_height_m = stem_height_m;
   return r;
 }
 
@@ -35,13 +37,54 @@ TEST(CaliperLimit, WithoutAMeasuredDbhTheSegmentationRadiusStandsIn) {
   tree.mean_radius_m = 0.05;
   EXPECT_TRUE(listed_in_tree_list(tree, nullptr, config));
   TreeResult no_dbh;
-  no_dbh.reconstructed = true;  // a stack whose breast height was not reached
+  no_dbh.reconstructed = true;        // a stack whose breast height was not reached
+  no_dbh.traits.stem_height_m = 8.0;  // (tall enough for the sapling rule)
   EXPECT_TRUE(listed_in_tree_list(tree, &no_dbh, config));
   TreeResult not_yet = reconstructed_with_dbh(0.02);
   not_yet.reconstructed = false;  // a stale result does not count
   EXPECT_TRUE(listed_in_tree_list(tree, &not_yet, config));
   tree.mean_radius_m = 0.035;
   EXPECT_FALSE(listed_in_tree_list(tree, nullptr, config));
+}
+
+TEST(SaplingRule, AThinStemEndingLowIsASapling) {
+  ReconstructionConfig config;
+  config.min_listed_dbh_m = 0.08;
+  config.sapling_max_stem_height_m = 5.0;
+  config.sapling_max_dbh_m = 0.20;
+  TreeRecord tree;
+  tree.mean_radius_m = 0.06;
+  // A sapling smeared to 12 cm whose stem ends at its top, 3.3 m up.
+  const TreeResult sapling = reconstructed_with_dbh(0.12, 3.3);
+  EXPECT_EQ(tree_listing(tree, &sapling, config), TreeListing::kSapling);
+  EXPECT_FALSE(listed_in_tree_list(tree, &sapling, config));
+  // The same width tracked to 9 m is a tree; a 30 cm stub ending at 3.3 m too.
+  const TreeResult tall = reconstructed_with_dbh(0.12, 9.0);
+  EXPECT_EQ(tree_listing(tree, &tall, config), TreeListing::kListed);
+  const TreeResult stub = reconstructed_with_dbh(0.30, 3.3);
+  EXPECT_EQ(tree_listing(tree, &stub, config), TreeListing::kListed);
+  // Below the caliper the caliper is the reason.
+  const TreeResult thin = reconstructed_with_dbh(0.05, 3.3);
+  EXPECT_EQ(tree_listing(tree, &thin, config), TreeListing::kBelowCaliper);
+  // A stack that missed breast height: the segmentation radius is the DBH estimate (12 cm), the
+  // stack's height still counts.
+  TreeResult no_dbh;
+  no_dbh.reconstructed = true;
+  no_dbh.traits.stem_height_m = 2.3;
+  EXPECT_EQ(tree_listing(tree, &no_dbh, config), TreeListing::kSapling);
+  no_dbh.traits.stem_height_m = 7.0;
+  EXPECT_EQ(tree_listing(tree, &no_dbh, config), TreeListing::kListed);
+  // Not reconstructed (no stack, or a stale one): no stem height to read, the tree stays listed.
+  EXPECT_EQ(tree_listing(tree, nullptr, config), TreeListing::kListed);
+  TreeResult stale = reconstructed_with_dbh(0.12, 3.3);
+  stale.reconstructed = false;
+  EXPECT_EQ(tree_listing(tree, &stale, config), TreeListing::kListed);
+  // Either threshold at 0 disables the rule.
+  config.sapling_max_stem_height_m = 0.0;
+  EXPECT_EQ(tree_listing(tree, &sapling, config), TreeListing::kListed);
+  config.sapling_max_stem_height_m = 5.0;
+  config.sapling_max_dbh_m = 0.0;
+  EXPECT_EQ(tree_listing(tree, &sapling, config), TreeListing::kListed);
 }
 
 }  // namespace
