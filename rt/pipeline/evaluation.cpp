@@ -419,9 +419,17 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
   }
   const Matching m = match_nearest_pairs(det_xy, truth_xy, options.match_radius_m);
 
-  std::vector<double> dist, dbh_abs, dbh_rel, curve_d, curve_c, terrain;
+  std::vector<double> dist, dbh_abs, dbh_rel, curve_d, curve_c, curve_s, terrain;
   std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> by_species;
-  std::map<long, std::pair<std::vector<double>, std::vector<double>>> by_bin;
+  struct BinErrors {
+    std::vector<double> diameter, centre, shape;
+  };
+  std::map<long, BinErrors> by_bin;
+  struct RowOffset {
+    long bin;
+    double dx, dy;
+  };
+  std::vector<RowOffset> tree_rows;  // one tree's centre offsets, for the shape error
   std::map<long, std::vector<double>> by_cov;
   std::map<long, std::vector<double>> by_cov_curve;
   double sum_stem = 0.0, sum_height = 0.0, sum_top = 0.0;
@@ -478,21 +486,35 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
     }
     const auto rc = result.curves.find(rt.tree_id);
     if (tc == truth.curves.end() || rc == result.curves.end()) continue;
-    bool contributed = false;
+    tree_rows.clear();
+    double sum_dx = 0.0, sum_dy = 0.0;
     for (const CurveSample& ts : tc->second) {
       auto rs = interpolate_curve(rc->second, ts.h_m);
       if (!rs) continue;
       const double ed = rs->diameter_m - ts.diameter_m;
-      const double ec = std::hypot(rs->x_m - ts.x_m, rs->y_m - ts.y_m);
+      const double dx = rs->x_m - ts.x_m, dy = rs->y_m - ts.y_m;
+      const double ec = std::hypot(dx, dy);
       curve_d.push_back(ed);
       curve_c.push_back(ec);
-      auto& bin = by_bin[static_cast<long>(std::floor(ts.h_m))];
-      bin.first.push_back(ed);
-      bin.second.push_back(ec);
+      const long bin_key = static_cast<long>(std::floor(ts.h_m));
+      auto& bin = by_bin[bin_key];
+      bin.diameter.push_back(ed);
+      bin.centre.push_back(ec);
       if (cov_bucket >= 0) by_cov_curve[cov_bucket].push_back(ed);
-      contributed = true;
+      tree_rows.push_back({bin_key, dx, dy});
+      sum_dx += dx;
+      sum_dy += dy;
     }
-    rep.curve_trees += contributed ? 1U : 0U;
+    if (!tree_rows.empty()) {
+      const double rows = static_cast<double>(tree_rows.size());
+      const double mean_dx = sum_dx / rows, mean_dy = sum_dy / rows;
+      for (const RowOffset& row : tree_rows) {
+        const double es = std::hypot(row.dx - mean_dx, row.dy - mean_dy);
+        curve_s.push_back(es);
+        by_bin[row.bin].shape.push_back(es);
+      }
+    }
+    rep.curve_trees += tree_rows.empty() ? 0U : 1U;
   }
   rep.fn = rep.true_trees_eval - rep.tp;
   rep.recall = rep.true_trees_eval > 0
@@ -507,9 +529,9 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
     rep.dbh_by_species[sp] = {error_stats(e.first), error_stats(e.second)};
   }
   rep.has_curves = truth.has_curves && result.has_curves;
-  rep.curve = {error_stats(curve_d), error_stats(curve_c)};
+  rep.curve = {error_stats(curve_d), error_stats(curve_c), error_stats(curve_s)};
   for (const auto& [k, e] : by_bin)
-    rep.curve_by_bin[k] = {error_stats(e.first), error_stats(e.second)};
+    rep.curve_by_bin[k] = {error_stats(e.diameter), error_stats(e.centre), error_stats(e.shape)};
   for (const auto& [k, e] : by_cov) rep.dbh_by_coverage[k] = error_stats(e);
   for (const auto& [k, e] : by_cov_curve) rep.curve_diameter_by_coverage[k] = error_stats(e);
   const double hn = static_cast<double>(rep.height_n);
@@ -620,12 +642,13 @@ std::string to_json(const EvaluationReport& r) {
     o << "null,\n";
   } else {
     o << "{\"trees\": " << r.curve_trees << ", \"diameter_m\": " << jstats(r.curve.diameter_m)
-      << ", \"centre_m\": " << jstats(r.curve.centre_m) << ", \"by_height_bin\": [";
+      << ", \"centre_m\": " << jstats(r.curve.centre_m)
+      << ", \"centre_shape_m\": " << jstats(r.curve.centre_shape_m) << ", \"by_height_bin\": [";
     first = true;
     for (const auto& [k, b] : r.curve_by_bin) {
       o << (first ? "\n" : ",\n") << "    {\"h_low_m\": " << k << ", \"h_high_m\": " << k + 1
         << ", \"diameter_m\": " << jstats(b.diameter_m) << ", \"centre_m\": " << jstats(b.centre_m)
-        << "}";
+        << ", \"centre_shape_m\": " << jstats(b.centre_shape_m) << "}";
       first = false;
     }
     o << (first ? "" : "\n  ") << "]},\n";
@@ -714,12 +737,17 @@ std::string to_markdown(const EvaluationReport& r) {
   } else {
     o << "Trees: " << r.curve_trees << ". Diameter RMSE " << cm(r.curve.diameter_m.rmse)
       << " cm (bias " << cm(r.curve.diameter_m.bias) << " cm), centre RMSE "
-      << cm(r.curve.centre_m.rmse) << " cm, n = " << r.curve.diameter_m.n << ".\n\n"
-      << "| h m | n | diameter RMSE cm | diameter bias cm | centre RMSE cm |\n"
-      << "|---|---|---|---|---|\n";
+      << cm(r.curve.centre_m.rmse) << " cm, n = " << r.curve.diameter_m.n
+      << ". Centre RMSE with each tree's mean offset taken out (the stem's course, apart from "
+         "where the map put the tree): "
+      << cm(r.curve.centre_shape_m.rmse) << " cm.\n\n"
+      << "| h m | n | diameter RMSE cm | diameter bias cm | centre RMSE cm | centre, offset out, "
+         "RMSE cm |\n"
+      << "|---|---|---|---|---|---|\n";
     for (const auto& [k, b] : r.curve_by_bin) {
       o << "| " << k << "-" << k + 1 << " | " << b.diameter_m.n << " | " << cm(b.diameter_m.rmse)
-        << " | " << cm(b.diameter_m.bias) << " | " << cm(b.centre_m.rmse) << " |\n";
+        << " | " << cm(b.diameter_m.bias) << " | " << cm(b.centre_m.rmse) << " | "
+        << cm(b.centre_shape_m.rmse) << " |\n";
     }
     o << "\n";
   }
@@ -773,7 +801,8 @@ std::string to_table(const EvaluationReport& r) {
     << "DBH RMSE rel.          " << fnum(r.dbh.rel_pct.rmse, 1) << " %\n";
   if (r.has_curves) {
     o << "stem diam. / centre    " << cm(r.curve.diameter_m.rmse) << " / "
-      << cm(r.curve.centre_m.rmse) << " cm RMSE (n = " << r.curve.diameter_m.n << ")\n";
+      << cm(r.curve.centre_m.rmse) << " cm RMSE (n = " << r.curve.diameter_m.n << "); centre "
+      << cm(r.curve.centre_shape_m.rmse) << " cm with each tree's offset out\n";
   }
   o << "stem height / truth    " << fnum(r.mean_stem_height_m, 2) << " / "
     << fnum(r.mean_truth_height_m, 2) << " m (curve top " << fnum(r.mean_truth_curve_top_m, 2)

@@ -84,6 +84,9 @@ struct DbhStats {
 struct CurveBin {
   ErrorStats diameter_m;
   ErrorStats centre_m;  ///< XY distances; bias = mean distance
+  /// The same distances after each tree's mean XY offset (over its rows) is taken out: how well
+  /// the stem's course is traced, apart from where the map put the tree.
+  ErrorStats centre_shape_m;
 };
 
 /// Every figure `sylva eval` reports.

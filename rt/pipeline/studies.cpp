@@ -144,6 +144,7 @@ struct Summary {
   ErrorStats dbh;
   ErrorStats curve_diameter;
   ErrorStats curve_centre;
+  ErrorStats curve_centre_shape;  ///< each tree's mean offset taken out
   std::size_t height_n = 0;
   double mean_stem_height_m = kNaN;
   double mean_truth_height_m = kNaN;
@@ -156,7 +157,7 @@ struct Summary {
 template <typename Pred>
 Summary summarize(const std::vector<PlotRun>& runs, Pred keep) {
   Summary s;
-  std::vector<ErrorStats> dbh, cd, cc, terrain;
+  std::vector<ErrorStats> dbh, cd, cc, cs, terrain;
   double stem = 0.0, truth_h = 0.0, top = 0.0;
   std::size_t top_n = 0;
   for (const PlotRun& r : runs) {
@@ -170,6 +171,7 @@ Summary summarize(const std::vector<PlotRun>& runs, Pred keep) {
     dbh.push_back(e.dbh.abs_m);
     cd.push_back(e.curve.diameter_m);
     cc.push_back(e.curve.centre_m);
+    cs.push_back(e.curve.centre_shape_m);
     terrain.push_back(e.terrain_m);
     if (e.height_n > 0) {
       const double n = static_cast<double>(e.height_n);
@@ -191,6 +193,7 @@ Summary summarize(const std::vector<PlotRun>& runs, Pred keep) {
   s.dbh = pool(dbh);
   s.curve_diameter = pool(cd);
   s.curve_centre = pool(cc);
+  s.curve_centre_shape = pool(cs);
   s.terrain = pool(terrain);
   if (s.height_n > 0) {
     s.mean_stem_height_m = stem / static_cast<double>(s.height_n);
@@ -209,6 +212,7 @@ std::string summary_json(const Summary& s) {
     << ", \"dbh_bias_m\": " << jnum(s.dbh.bias) << ", \"dbh_std_m\": " << jnum(s.dbh.std)
     << ", \"curve_diameter_rmse_m\": " << jnum(s.curve_diameter.rmse)
     << ", \"curve_centre_rmse_m\": " << jnum(s.curve_centre.rmse)
+    << ", \"curve_centre_shape_rmse_m\": " << jnum(s.curve_centre_shape.rmse)
     << ", \"mean_stem_height_m\": " << jnum(s.mean_stem_height_m)
     << ", \"mean_truth_height_m\": " << jnum(s.mean_truth_height_m)
     << ", \"mean_truth_curve_top_m\": " << jnum(s.mean_truth_curve_top_m)
@@ -542,6 +546,7 @@ Result<std::string> write_accuracy(const std::vector<PlotRun>& runs, const Study
   const double all_std = all_of([](const Summary& s) { return s.dbh.std; });
   const double all_cd = all_of([](const Summary& s) { return s.curve_diameter.rmse; });
   const double all_cc = all_of([](const Summary& s) { return s.curve_centre.rmse; });
+  const double all_cs = all_of([](const Summary& s) { return s.curve_centre_shape.rmse; });
   const double all_h = all_of([](const Summary& s) { return s.mean_stem_height_m; });
   const double all_th = all_of([](const Summary& s) { return s.mean_truth_height_m; });
   const double all_terrain = all_of([](const Summary& s) { return s.terrain.rmse; });
@@ -609,6 +614,10 @@ Result<std::string> write_accuracy(const std::vector<PlotRun>& runs, const Study
       "Stem centre RMSE [cm]", [](const Summary& s) { return 100.0 * s.curve_centre.rmse; },
       [](const PaperPlot& p) { return p.stem_centre_cm; }, 100.0 * all_cc, 2);
   row(
+      "Stem centre RMSE, each tree's offset out [cm]",
+      [](const Summary& s) { return 100.0 * s.curve_centre_shape.rmse; },
+      [](const PaperPlot&) { return kNaN; }, 100.0 * all_cs, 2);
+  row(
       "Mean stem height, ours [m]", [](const Summary& s) { return s.mean_stem_height_m; },
       [](const PaperPlot& p) { return p.mean_height_m; }, all_h, 2);
   row(
@@ -618,24 +627,28 @@ Result<std::string> write_accuracy(const std::vector<PlotRun>& runs, const Study
       "Terrain RMSE [cm]", [](const Summary& s) { return 100.0 * s.terrain.rmse; },
       [](const PaperPlot&) { return kNaN; }, 100.0 * all_terrain, 2);
   md << "\nReference height: ours is the simulator's true tree height, the paper's the stem "
-        "height of its TLS model. The paper reports no precision or terrain error.\n\n";
+        "height of its TLS model. The paper reports no precision or terrain error. \"Each tree's "
+        "offset out\": the centre errors after each tree's mean XY offset over its rows is "
+        "subtracted, i.e. how well the stem's course is traced apart from where the map put the "
+        "tree (not the paper's definition, nor the target's).\n\n";
   md << "## Targets (issue 5)\n\n| Target | Threshold | Ours | |\n|---|---|---:|---|\n";
   for (const Target& t : targets)
     md << "| " << t.name << " | " << t.threshold << " | " << t.value << " | " << met(t.ok)
        << " |\n";
   md << "\n## Per plot and seed\n\n"
      << "| Plot | Seed | True trees | Detections | Recall [%] | Precision [%] | DBH n | DBH RMSE "
-        "[cm] | Bias [cm] | SD [cm] | Stem diameter RMSE [cm] | Stem centre RMSE [cm] | Mean "
-        "stem height [m] | True height [m] | Terrain RMSE [cm] |\n"
-     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "[cm] | Bias [cm] | SD [cm] | Stem diameter RMSE [cm] | Stem centre RMSE [cm] | Stem "
+        "centre, offset out [cm] | Mean stem height [m] | True height [m] | Terrain RMSE [cm] |\n"
+     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const PlotRun& r : runs) {
     const EvaluationReport& e = r.report;
     md << "| " << r.scenario << " | " << r.seed << " | " << e.true_trees_eval << " | "
        << e.detections << " | " << pct(e.recall) << " | " << pct(e.precision) << " | "
        << e.dbh.abs_m.n << " | " << cm(e.dbh.abs_m.rmse) << " | " << cm(e.dbh.abs_m.bias) << " | "
        << cm(e.dbh.abs_m.std) << " | " << cm(e.curve.diameter_m.rmse) << " | "
-       << cm(e.curve.centre_m.rmse) << " | " << num(e.mean_stem_height_m, 2) << " | "
-       << num(e.mean_truth_height_m, 2) << " | " << cm(e.terrain_m.rmse) << " |\n";
+       << cm(e.curve.centre_m.rmse) << " | " << cm(e.curve.centre_shape_m.rmse) << " | "
+       << num(e.mean_stem_height_m, 2) << " | " << num(e.mean_truth_height_m, 2) << " | "
+       << cm(e.terrain_m.rmse) << " |\n";
   }
   md << "\nPlot: [accuracy_dbh.svg](accuracy_dbh.svg) (estimated against true DBH).\n";
 
@@ -647,8 +660,10 @@ Result<std::string> write_accuracy(const std::vector<PlotRun>& runs, const Study
      << ", \"precision\": " << jnum(all_precision) << ", \"dbh_rmse_m\": " << jnum(all_dbh)
      << ", \"dbh_bias_m\": " << jnum(all_bias) << ", \"dbh_std_m\": " << jnum(all_std)
      << ", \"curve_diameter_rmse_m\": " << jnum(all_cd)
-     << ", \"curve_centre_rmse_m\": " << jnum(all_cc) << ", \"mean_stem_height_m\": " << jnum(all_h)
-     << ", \"terrain_rmse_m\": " << jnum(all_terrain) << "},\n  \"paper\": {";
+     << ", \"curve_centre_rmse_m\": " << jnum(all_cc)
+     << ", \"curve_centre_shape_rmse_m\": " << jnum(all_cs)
+     << ", \"mean_stem_height_m\": " << jnum(all_h) << ", \"terrain_rmse_m\": " << jnum(all_terrain)
+     << "},\n  \"paper\": {";
   for (std::size_t i = 0; i < kPaperTable2.size(); ++i) {
     const PaperPlot& p = kPaperTable2[i];
     js << (i ? ", " : "") << jstr(p.scenario) << ": {\"recall_pct\": " << jnum(p.recall_pct)

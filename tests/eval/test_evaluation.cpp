@@ -96,6 +96,8 @@ class EvaluationTest : public ::testing::Test {
     double curve_h_high_m = 12.0;
     double terrain_offset_m = 0.0;
     double coverage_deg = 250.0;
+    /// Added to the curve's x at height h.
+    std::function<double(double)> curve_x_offset_m = [](double) { return 0.0; };
   };
 
   void write_result(const ResultSpec& spec) {
@@ -114,8 +116,8 @@ class EvaluationTest : public ::testing::Test {
             << spec.coverage_deg << ",4,1,0.9\n";
       // Sampled at other heights than the truth (0.25 + k 0.5): interpolation must be exact.
       for (double h = spec.curve_h_low_m; h <= spec.curve_h_high_m + 1e-9; h += 0.5) {
-        curve << rid << ',' << h << ',' << taper_x(t, h) << ',' << t.y_m << ','
-              << taper_d(t, h) + spec.curve_d_offset_m << '\n';
+        curve << rid << ',' << h << ',' << taper_x(t, h) + spec.curve_x_offset_m(h) << ',' << t.y_m
+              << ',' << taper_d(t, h) + spec.curve_d_offset_m << '\n';
       }
     }
     trees << spec.extra_rows;
@@ -263,6 +265,23 @@ TEST_F(EvaluationTest, StemCurveOnAKnownTaperWithinTheResultRange) {
   ASSERT_EQ(r.curve_diameter_by_coverage.count(12), 1U);
   EXPECT_EQ(r.curve_diameter_by_coverage.at(12).n, 16U);
   EXPECT_NEAR(r.curve_diameter_by_coverage.at(12).rmse, 0.02, 1e-9);
+}
+
+TEST_F(EvaluationTest, TheShapeCentreErrorTakesOutEachTreesOffset) {
+  // Every curve 10 cm east of the truth: the centre is 10 cm off, the stem's course exact.
+  write_result({.curve_x_offset_m = [](double) { return 0.10; }});
+  EvaluationReport r = run();
+  EXPECT_NEAR(r.curve.centre_m.rmse, 0.10, 1e-9);
+  EXPECT_NEAR(r.curve.centre_shape_m.rmse, 0.0, 1e-9);
+  EXPECT_NEAR(r.curve_by_bin.at(5).centre_shape_m.rmse, 0.0, 1e-9);
+  // A lean of 1 cm per metre: truth rows h = 0.5 .. 10 m, their mean offset (at 5.25 m) out, the
+  // rest is 1 cm/m times the spread of h: sqrt(0.25 (20^2 - 1) / 12) = 2.883 m -> 2.883 cm; the
+  // plain centre error is 1 cm/m times the RMS of h, sqrt(35.875) = 5.990 m.
+  write_result({.curve_x_offset_m = [](double h) { return 0.01 * h; }});
+  r = run();
+  EXPECT_NEAR(r.curve.centre_shape_m.rmse, 0.01 * std::sqrt(0.25 * 399.0 / 12.0), 1e-9);
+  EXPECT_NEAR(r.curve.centre_m.rmse, 0.01 * std::sqrt(35.875), 1e-9);
+  EXPECT_NE(to_json(r).find("\"centre_shape_m\": {\"n\": 80"), std::string::npos) << to_json(r);
 }
 
 TEST_F(EvaluationTest, TerrainOffsetAndCoverage) {

@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "core/base/alloc_guard.hpp"
@@ -57,15 +59,26 @@ TEST(TaskPool, WhatTheHelpersAllocateIsCounted) {
   ASSERT_TRUE(alloc_guard::hooks_installed());
   rt::TaskPool pool(2);
   static std::atomic<int*> escape{nullptr};  // so the compiler cannot elide the allocation
+  static std::atomic<bool> helper_ran{false};
   const auto task = [](void*, std::size_t, std::size_t lane) {
-    volatile int x = 0;
-    for (int k = 0; k < 2000; ++k) x = x + 1;  // a little work, so the helper gets a share
-    if (lane == 0) return;
+    if (lane == 0) {
+      // The calling lane waits for the helper to take a task, so the helper's share does not
+      // depend on how the machine schedules it (a loaded machine once gave it none of 5000
+      // tasks). Bounded, so a helper that never runs fails the test instead of hanging it.
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!helper_ran.load(std::memory_order_acquire) &&
+             std::chrono::steady_clock::now() < give_up) {
+        std::this_thread::yield();
+      }
+      return;
+    }
+    helper_ran.store(true, std::memory_order_release);
+    volatile int x = 1;
     delete escape.exchange(new int(x));  // one allocation per task on the helper
   };
   EXPECT_EQ(pool.helper_allocations(), 0u);
-  for (int round = 0; round < 50 && pool.tasks_run(1) == 0; ++round) pool.run(100, task, nullptr);
-  ASSERT_GT(pool.tasks_run(1), 0u) << "the helper never took a task";
+  pool.run(100, task, nullptr);
+  ASSERT_GT(pool.tasks_run(1), 0u) << "the helper never took a task in 60 s";
   EXPECT_EQ(pool.helper_allocations(), pool.tasks_run(1));
   delete escape.exchange(nullptr);
 }
