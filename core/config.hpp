@@ -97,18 +97,18 @@ struct ReconstructionConfig {
   double radius_window_high = 1.05;
   std::int32_t max_slice_failures = 5;
   double dbh_height_m = 1.3;
-  /// Not in the paper: trees whose DBH estimate (the larger of the reconstructed DBH and twice
-  /// the mean segmentation radius) is below this are counted but not listed in the tree list:
+  /// Not in the paper: trees whose DBH estimate (the reconstructed DBH, or twice the mean
+  /// segmentation radius for a tree without one) is below this are counted but not listed:
   /// the caliper limit of an inventory (10 cm) less 2 cm of measurement margin. Saplings and
   /// regeneration are stems too, but no forester lists them. 0 lists every tree.
   double min_listed_dbh_m = 0.08;
   /// Not in the paper: a reconstructed tree whose DBH estimate (as the caliper limit's) is below
   /// sapling_max_dbh_m and whose stem stack ends below sapling_max_stem_height_m above the
-  /// terrain is counted but not listed. The
-  /// understorey's saplings (1 to 5 cm, at most ~6 m tall) read 8 to 16 cm where the odometry's
-  /// drift inside a payload smears them (docs/RESULTS_LOG.md), and their stems end where they
-  /// do; an inventory tree's stem is tracked well above 5 m. A thicker stub stays listed.
-  /// 0 for either disables the rule.
+  /// terrain is counted but not listed. The understorey's saplings (1 to 5 cm, at most ~6 m
+  /// tall) read 8 to 16 cm where the odometry's drift inside a payload smears them, and their
+  /// stacks end at their tops; an inventory tree's stack climbs well above 5 m. A thicker stub
+  /// stays listed. It costs recall: a few thin true trees with short stacks go too
+  /// (docs/RESULTS_LOG.md, "The sapling rule"). 0 for either disables the rule.
   double sapling_max_stem_height_m = 5.0;
   double sapling_max_dbh_m = 0.20;
   CircleFitterKind fitter = CircleFitterKind::kRht;
