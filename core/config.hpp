@@ -106,7 +106,7 @@ struct ReconstructionConfig {
   /// sapling_max_dbh_m and whose stem stack ends below sapling_max_stem_height_m above the
   /// terrain is counted but not listed. The understorey's saplings (1 to 5 cm, at most ~6 m
   /// tall) read 8 to 16 cm where the odometry's drift inside a payload smears them, and their
-  /// stacks end at their tops; an inventory tree's stack climbs well above 5 m. A thicker stub
+  /// stacks end at their tops; an inventory tree's stack usually climbs above 5 m. A thicker stub
   /// stays listed. It costs recall: a few thin true trees with short stacks go too
   /// (docs/RESULTS_LOG.md, "The sapling rule"). 0 for either disables the rule.
   double sapling_max_stem_height_m = 5.0;

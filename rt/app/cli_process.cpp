@@ -34,10 +34,15 @@ void print_summary(const Mission& mission, double seconds) {
   double dbh_sum = 0;
   for (const TreeRecord& t : mission.trees().trees()) {
     if (!t.alive) continue;
-    const TreeListing listing = mission.listing(t);
-    if (listing != TreeListing::kListed) {
-      ++(listing == TreeListing::kSapling ? saplings : below_caliper);
-      continue;
+    switch (mission.listing(t)) {
+      case TreeListing::kListed:
+        break;
+      case TreeListing::kBelowCaliper:
+        ++below_caliper;
+        continue;
+      case TreeListing::kSapling:
+        ++saplings;
+        continue;
     }
     ++alive;
     if (t.id < mission.results().size() && mission.results()[t.id].reconstructed) {

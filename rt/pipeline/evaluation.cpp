@@ -505,7 +505,9 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
       sum_dx += dx;
       sum_dy += dy;
     }
-    if (!tree_rows.empty()) {
+    // A tree's own mean takes out one row's worth of its error ((n - 1) / n of the squares): with
+    // fewer than 3 rows that is most of it, so such trees stay out of the shape figure.
+    if (tree_rows.size() >= 3) {
       const double rows = static_cast<double>(tree_rows.size());
       const double mean_dx = sum_dx / rows, mean_dy = sum_dy / rows;
       for (const RowOffset& row : tree_rows) {

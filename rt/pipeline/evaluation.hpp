@@ -85,7 +85,9 @@ struct CurveBin {
   ErrorStats diameter_m;
   ErrorStats centre_m;  ///< XY distances; bias = mean distance
   /// The same distances after each tree's mean XY offset (over its rows) is taken out: how well
-  /// the stem's course is traced, apart from where the map put the tree.
+  /// the stem's course is traced, apart from where the map put the tree. Trees with fewer than
+  /// 3 rows are left out. Over all rows centre_m.rmse^2 = centre_shape_m.rmse^2 + the row-weighted
+  /// mean squared offset; per height bin no such identity holds (the offset is the whole tree's).
   ErrorStats centre_shape_m;
 };
 

@@ -3,8 +3,8 @@
 // No I/O, no clock, no threads: the caller measures what it must (time, free disk) and passes it
 // in, so the same state always gives the same text. docs/RUNTIME.md ("Live view") lists the fields.
 //
-// Trees are the tree list's (export_tree in marteloscope_adapter.hpp: alive, above the caliper
-// limit), map frame, each in one of three states:
+// Trees are the tree list's (export_tree in marteloscope_adapter.hpp: alive, and listed by
+// tree_listing(): above the caliper limit, not a sapling), map frame, each in one of three states:
 //   reconstructed  has a reconstruction; `dbh_m` (null when the stem had no fit at 1.3 m)
 //   waiting        the coverage criteria (reconstruction.coverage_angle_rad and
 //                  coverage_distance_m) are not met yet; `missing_angle_deg`/`missing_distance_m`

@@ -638,9 +638,12 @@ TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
   // stem's own breast-height circle.
   const bool measured = result != nullptr && result->reconstructed && result->traits.has_dbh;
   const double estimate_m = measured ? result->traits.dbh_m : 2.0 * tree.mean_radius_m;
-  if (estimate_m < config.min_listed_dbh_m) return TreeListing::kBelowCaliper;
+  // Written so that a NaN estimate (a cluster radius that was not a number) is not listed.
+  if (!(estimate_m >= config.min_listed_dbh_m)) return TreeListing::kBelowCaliper;
   // A smeared sapling passes the caliper but its stem ends at its top, a few metres up. Only a
-  // reconstructed stem has a height to read; a tree not yet reconstructed waits for it.
+  // reconstructed stem has a height to read: a tree without a stack (not yet reconstructed, or
+  // its reconstruction failed) is listed on the caliper limit alone, at the mission's end too. A
+  // NaN stem height does not make a sapling.
   const bool stack = result != nullptr && result->reconstructed;
   if (stack && config.sapling_max_stem_height_m > 0.0 && config.sapling_max_dbh_m > 0.0 &&
       estimate_m < config.sapling_max_dbh_m &&

@@ -3,6 +3,8 @@
 // stem whose stack ends low.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "rt/pipeline/mission.hpp"
 
 namespace sylva {
@@ -79,6 +81,22 @@ TEST(SaplingRule, AThinStemEndingLowIsASapling) {
   TreeResult stale = reconstructed_with_dbh(0.12, 3.3);
   stale.reconstructed = false;
   EXPECT_EQ(tree_listing(tree, &stale, config), TreeListing::kListed);
+  // Both thresholds are strict: 20 cm exactly, or a stack ending at 5 m exactly, is a tree.
+  const TreeResult at_dbh = reconstructed_with_dbh(0.20, 3.3);
+  EXPECT_EQ(tree_listing(tree, &at_dbh, config), TreeListing::kListed);
+  const TreeResult at_height = reconstructed_with_dbh(0.12, 5.0);
+  EXPECT_EQ(tree_listing(tree, &at_height, config), TreeListing::kListed);
+  // A NaN DBH estimate is not listed (as before the sapling rule); a NaN stem height is no
+  // sapling.
+  TreeRecord nan_radius;
+  nan_radius.mean_radius_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(tree_listing(nan_radius, nullptr, config), TreeListing::kBelowCaliper);
+  config.min_listed_dbh_m = 0.0;
+  EXPECT_EQ(tree_listing(nan_radius, nullptr, config), TreeListing::kBelowCaliper);
+  config.min_listed_dbh_m = 0.08;
+  const TreeResult nan_height =
+      reconstructed_with_dbh(0.12, std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(tree_listing(tree, &nan_height, config), TreeListing::kListed);
   // Either threshold at 0 disables the rule.
   config.sapling_max_stem_height_m = 0.0;
   EXPECT_EQ(tree_listing(tree, &sapling, config), TreeListing::kListed);

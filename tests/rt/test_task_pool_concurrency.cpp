@@ -77,6 +77,7 @@ TEST(TaskPool, WhatTheHelpersAllocateIsCounted) {
     delete escape.exchange(new int(x));  // one allocation per task on the helper
   };
   EXPECT_EQ(pool.helper_allocations(), 0u);
+  helper_ran.store(false);  // (a repeated run of the test waits again)
   pool.run(100, task, nullptr);
   ASSERT_GT(pool.tasks_run(1), 0u) << "the helper never took a task in 60 s";
   EXPECT_EQ(pool.helper_allocations(), pool.tasks_run(1));
