@@ -392,17 +392,25 @@ std::uint32_t alive_trees(const Mission& mission) {
   return n;
 }
 
+/// The trees the tree list (trees.csv, the exports) holds: alive ones tree_listing() lists. The
+/// two counts above are the tree database's, saplings and stems below the caliper included.
+std::uint32_t listed_trees(const Mission& mission) {
+  std::uint32_t n = 0;
+  for (const TreeRecord& t : mission.trees().trees()) n += t.alive && mission.listed(t) ? 1U : 0U;
+  return n;
+}
+
 void print_run_summary(const char* who, const RunOutcome& o, const Runtime& runtime) {
   const RunReport& r = runtime.report();
   std::printf(
       "%s: %s at speed %g: %llu packets (%llu bad, %llu lost), %llu scans (%llu dropped), %llu "
-      "payloads, %u trees (%u reconstructed) in %.1f s\n",
+      "payloads, %u trees (%u reconstructed, %u in the tree list) in %.1f s\n",
       who, o.recording.c_str(), o.speed, static_cast<unsigned long long>(r.packets),
       static_cast<unsigned long long>(r.bad_packets),
       static_cast<unsigned long long>(r.lost_packets), static_cast<unsigned long long>(r.scans),
       static_cast<unsigned long long>(r.scans_dropped_no_slot + r.scans_dropped_by_ladder),
       static_cast<unsigned long long>(r.payloads), alive_trees(runtime.mission()),
-      reconstructed_trees(runtime.mission()), o.wall_s);
+      reconstructed_trees(runtime.mission()), listed_trees(runtime.mission()), o.wall_s);
   std::printf(
       "  scheduler: %llu deadline misses, highest step %s, %llu payloads dropped; payload latency "
       "p50 %.3f s p99 %.3f s\n",
@@ -487,6 +495,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ",\n  \"payload_deadline_s\": " << config.runtime.scheduler.payload_deadline_s
     << ",\n  \"trees\": " << alive_trees(runtime.mission())
     << ",\n  \"trees_reconstructed\": " << reconstructed_trees(runtime.mission())
+    << ",\n  \"trees_listed\": " << listed_trees(runtime.mission())
     << ",\n  \"counters\": {\"packets\": " << r.packets << ", \"bad_packets\": " << r.bad_packets
     << ", \"lost_packets\": " << r.lost_packets << ", \"scans\": " << r.scans
     << ", \"scans_dropped_ingest\": " << r.scans_dropped_no_slot

@@ -243,6 +243,7 @@ class Runtime {
   std::atomic<std::uint64_t> status_packets_{0};
   std::atomic<std::uint64_t> status_payloads_{0};
   std::atomic<std::uint64_t> status_deadline_misses_{0};
+  /// Reconstructed trees of the tree database (saplings and stems below the caliper included).
   std::atomic<std::uint32_t> status_trees_reconstructed_{0};
   std::atomic<std::uint8_t> status_level_{0};
   std::optional<Error> ingest_error_;
