@@ -14,6 +14,25 @@ namespace sylva {
 /// How the accumulator decides that a payload is complete.
 enum class PayloadCut : std::uint8_t { kPath, kTime };
 
+/// Not in the paper: each scan of a payload matched point-to-plane against the scans before it,
+/// so the odometry's drift inside a payload does not smear the stems (core/mapping/
+/// scan_registration.hpp). max_iterations = 0 places the scans with the odometry alone, as the
+/// paper does.
+struct PayloadRegistrationConfig {
+  std::int32_t max_iterations = 8;  ///< Gauss-Newton steps per scan; 0 turns registration off
+  double map_voxel_m = 0.15;        ///< voxel of the payload's plane map
+  double max_range_m = 12.0;  ///< points farther from the sensor are neither matched nor mapped
+  std::uint32_t max_source_points = 1500;         ///< points of a scan matched against the map
+  std::uint32_t max_map_points_per_scan = 20000;  ///< points of a scan put into the map
+  std::uint32_t map_max_voxels = 262'144;         ///< hash grid capacity (power of two)
+  std::int32_t min_voxel_points = 6;              ///< points a voxel needs before its plane is used
+  double max_flatness = 0.3;           ///< smallest / middle covariance eigenvalue of a plane
+  double max_match_distance_m = 0.12;  ///< a point farther from every voxel mean is not matched
+  double kernel_m = 0.02;              ///< Geman-McClure scale of the point-to-plane distance
+  std::int32_t min_matches = 150;  ///< fewer matched planes: the scan keeps the previous correction
+  double max_step_m = 0.05;        ///< a scan's correction may move its sensor by at most this
+};
+
 /// Sec. III-A, local mapping.
 struct PayloadConfig {
   PayloadCut cut = PayloadCut::kPath;
@@ -26,6 +45,7 @@ struct PayloadConfig {
   /// Voxel filter entries per max_points (not in the paper): the filter folds each scan into the
   /// voxels it holds, and near its capacity a voxel in two unmerged runs takes two entries.
   double voxel_buffer_ratio = 1.5;
+  PayloadRegistrationConfig registration;  ///< [registration]: not in the paper
 };
 
 /// Sec. III-B, Cloth Simulation Filter (Zhang et al. 2016; their defaults).

@@ -31,6 +31,8 @@ Status PayloadAccumulator::configure(const PayloadConfig& config, std::size_t ma
   scan_buffer_.allocate(max_points_per_scan);
   payload_points_.allocate(max_payload_points);
   path_.allocate(static_cast<std::size_t>(config.path_length_m * 2.0) + 64);
+  corrections_.allocate(max_odometry_samples);
+  if (auto s = registration_.configure(config.registration, max_points_per_scan); !s) return s;
   stats_ = {};
   started_ = false;
   return {};
@@ -116,6 +118,8 @@ void PayloadAccumulator::add_scan(const ScanHeader& header, std::span<const Lida
                                [](StampNs s, const StampedPose& q) { return s < q.stamp_ns; }) -
               odometry_.begin());
           if (payload_first_odometry_ > 0) --payload_first_odometry_;
+          registration_.reset();
+          corrections_.clear();
         }
         cached = to_isometry(*pose);
         cached.translation() -= Eigen::Vector3d(anchor_.x_m, anchor_.y_m, anchor_.z_m);
@@ -133,7 +137,28 @@ void PayloadAccumulator::add_scan(const ScanHeader& header, std::span<const Lida
     }
     last_stamp_ns_ = std::max(last_stamp_ns_, t);
   }
+  if (registration_.enabled() && !scan_buffer_.empty()) {
+    const Eigen::Vector3d sensor = cached.translation();
+    const Eigen::Isometry3d& correction = registration_.register_scan(scan_buffer_.span(), sensor);
+    if (corrections_.full()) {
+      // A payload longer than the odometry buffer: the oldest scan's correction gives way.
+      std::move(corrections_.begin() + 1, corrections_.end(), corrections_.begin());
+      corrections_.pop_back();
+    }
+    (void)corrections_.try_push_back({header.stamp_ns, from_isometry(correction)});
+  }
   stats_.dropped_sink_full += sink.add(scan_buffer_.span());
+}
+
+Eigen::Isometry3d PayloadAccumulator::correction_at(StampNs stamp_ns) const {
+  if (corrections_.empty()) return Eigen::Isometry3d::Identity();
+  const auto upper =
+      std::upper_bound(corrections_.begin(), corrections_.end(), stamp_ns,
+                       [](StampNs s, const ScanCorrection& c) { return s < c.stamp_ns; });
+  if (upper == corrections_.begin()) return to_isometry(upper->correction);
+  if (upper == corrections_.end()) return to_isometry((upper - 1)->correction);
+  const bool later = upper->stamp_ns - stamp_ns < stamp_ns - (upper - 1)->stamp_ns;
+  return to_isometry(later ? upper->correction : (upper - 1)->correction);
 }
 
 bool PayloadAccumulator::payload_complete() const {
@@ -176,8 +201,10 @@ std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
   const auto centre_pose = odometry_at(centre);
   if (!centre_pose) return std::nullopt;
   // sensor_from_anchor = (T_odom_sensor(centre))^-1 shifted by the anchor.
+  // With registration, the sensor at the centre is where the matched scans put it.
   Eigen::Isometry3d odom_from_sensor = to_isometry(*centre_pose);
   odom_from_sensor.translation() -= Eigen::Vector3d(anchor_.x_m, anchor_.y_m, anchor_.z_m);
+  odom_from_sensor = correction_at(centre) * odom_from_sensor;
   const Eigen::Isometry3d sensor_from_anchor = odom_from_sensor.inverse();
 
   sink.finish(payload_points_);
@@ -203,7 +230,8 @@ std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
     const Point3d& t = odometry_[i].pose.translation_m;
     const Eigen::Vector3d s =
         sensor_from_anchor *
-        Eigen::Vector3d(t.x_m - anchor_.x_m, t.y_m - anchor_.y_m, t.z_m - anchor_.z_m);
+        (correction_at(odometry_[i].stamp_ns) *
+         Eigen::Vector3d(t.x_m - anchor_.x_m, t.y_m - anchor_.y_m, t.z_m - anchor_.z_m));
     (void)path_.try_push_back(
         {static_cast<float>(s.x()), static_cast<float>(s.y()), static_cast<float>(s.z())});
     next_sample_m += 1.0;
@@ -217,6 +245,11 @@ std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
   view.points = payload_points_.span();
   view.path = path_.span();
   view.path_length_m = walked;
+  if (!corrections_.empty()) {
+    const Point3d& t = odometry_[last].pose.translation_m;
+    const Eigen::Vector3d s(t.x_m - anchor_.x_m, t.y_m - anchor_.y_m, t.z_m - anchor_.z_m);
+    view.registration_shift_m = (to_isometry(corrections_.back().correction) * s - s).norm();
+  }
   ++stats_.payloads;
   started_ = false;
   payload_first_odometry_ = last;

@@ -7,6 +7,9 @@
 // `duration_s`), the payload is complete: its stamp is the centre of its path, and finish()
 // returns the sink's output transformed into the sensor frame at that stamp and cropped to
 // `range_crop_m`, plus the sensor path (one sample per metre) for the Tree Manager's coverage.
+// With registration on (config.registration), each scan is first matched against the payload's
+// scans before it (ScanRegistration) and the payload's frame and path follow the corrected
+// poses; without it, the odometry alone places the scans, as in the paper.
 // Not thread-safe: owned by the accumulator stage. No allocation after configure().
 #pragma once
 
@@ -19,6 +22,7 @@
 #include "core/base/result.hpp"
 #include "core/base/types.hpp"
 #include "core/config.hpp"
+#include "core/mapping/scan_registration.hpp"
 
 namespace sylva {
 
@@ -33,6 +37,7 @@ struct AccumulatorStats {
   std::uint64_t dropped_sink_full = 0;
   std::uint64_t dropped_crop = 0;  ///< beyond range_crop_m of the payload centre
   std::uint64_t payloads = 0;
+  RegistrationStats registration{};  ///< the scans' matching inside their payload
 };
 
 /// A completed payload, in the sensor frame at its centre stamp.
@@ -44,6 +49,9 @@ struct PayloadView {
   std::span<const Point3f> points;  ///< voxelised, cropped, sensor frame
   std::span<const Point3f> path;    ///< sensor positions along the path, sensor frame
   double path_length_m = 0.0;
+  /// How far the registration moved the payload's last scan against the odometry (at its
+  /// sensor); 0 without registration.
+  double registration_shift_m = 0.0;
 };
 
 /// The streaming sink the accumulator feeds (the voxel filter satisfies it).
@@ -74,15 +82,29 @@ class PayloadAccumulator {
   /// The newest odometry stamp (the runtime uses it to hold scans).
   [[nodiscard]] StampNs latest_odometry_ns() const;
 
-  [[nodiscard]] const AccumulatorStats& stats() const { return stats_; }
-  /// The bytes configure() sized (for the memory budget).
+  [[nodiscard]] AccumulatorStats stats() const {
+    AccumulatorStats s = stats_;
+    s.registration = registration_.stats();
+    return s;
+  }
+  /// The bytes configure() sized (for the memory budget), the registration's plane map apart.
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
-    return sylva::buffer_bytes_of(odometry_, scan_buffer_, payload_points_, path_,
-                                  path_distance_m_);
+    return sylva::buffer_bytes_of(odometry_, scan_buffer_, payload_points_, path_, path_distance_m_,
+                                  corrections_);
+  }
+  [[nodiscard]] std::uint64_t registration_buffer_bytes() const noexcept {
+    return registration_.buffer_bytes();
   }
 
  private:
   std::optional<Pose> odometry_at(StampNs stamp_ns) const;
+  /// The registration's correction of the scan nearest to `stamp_ns` (identity without one).
+  [[nodiscard]] Eigen::Isometry3d correction_at(StampNs stamp_ns) const;
+
+  struct ScanCorrection {
+    StampNs stamp_ns = 0;
+    Pose correction{};  ///< T_anchor(corrected)_anchor(odometry)
+  };
 
   PayloadConfig config_{};
   FixedVector<StampedPose> odometry_;  // ring-like: trimmed to the current payload
@@ -90,6 +112,8 @@ class PayloadAccumulator {
   FixedVector<Point3f> payload_points_;
   FixedVector<Point3f> path_;
   FixedVector<double> path_distance_m_;  // cumulative distance at each odometry sample
+  ScanRegistration registration_;
+  FixedVector<ScanCorrection> corrections_;  // one per scan of the current payload
   Point3d anchor_{};
   bool started_ = false;
   StampNs first_stamp_ns_ = 0;

@@ -81,7 +81,7 @@ void print_summary(const Mission& mission, double seconds) {
         static_cast<unsigned long long>(c.band_points_thinned),
         static_cast<unsigned long long>(c.clusters_left_out));
   }
-  const AccumulatorStats& a = mission.accumulator_stats();
+  const AccumulatorStats a = mission.accumulator_stats();
   if (a.points_in > 0) {
     std::printf(
         "  points: %llu in; dropped %llu non-finite, %llu too close, %llu beyond range, %llu "
@@ -93,6 +93,18 @@ void print_summary(const Mission& mission, double seconds) {
         static_cast<unsigned long long>(a.dropped_no_odometry),
         static_cast<unsigned long long>(a.dropped_crop),
         static_cast<unsigned long long>(a.dropped_sink_full));
+  }
+  const RegistrationStats& r = a.registration;
+  if (r.scans_registered + r.scans_few_matches + r.scans_step_too_large > 0) {
+    std::printf(
+        "  registration: %llu scans matched to their payload, %llu first of a payload; kept the "
+        "previous correction for %llu with too few planes and %llu whose correction jumped; %llu "
+        "points without room in the plane map\n",
+        static_cast<unsigned long long>(r.scans_registered),
+        static_cast<unsigned long long>(r.scans_first),
+        static_cast<unsigned long long>(r.scans_few_matches),
+        static_cast<unsigned long long>(r.scans_step_too_large),
+        static_cast<unsigned long long>(r.map_full));
   }
 }
 

@@ -292,6 +292,37 @@ const std::vector<Field>& schema() {
     s.push_back(
         real("payload", "voxel_buffer_ratio", SYLVA_AT(method.payload.voxel_buffer_ratio), 1.0, 4.0,
              "voxel filter entries per max_points (slack for voxels in two unmerged runs)"));
+    // [registration] not in the paper: the scans of a payload matched against each other
+#define SYLVA_REG(field) SYLVA_AT(method.payload.registration.field)
+    s.push_back(integer("registration", "max_iterations", SYLVA_REG(max_iterations), 0, 100,
+                        "Gauss-Newton steps matching a scan to the payload's earlier scans (0: "
+                        "the odometry alone places the scans, as in the paper)"));
+    s.push_back(real("registration", "map_voxel_m", SYLVA_REG(map_voxel_m), 0.02, 2.0,
+                     "voxel of the payload's plane map"));
+    s.push_back(real("registration", "max_range_m", SYLVA_REG(max_range_m), 1.0, 300.0,
+                     "points farther from the sensor are neither matched nor mapped"));
+    s.push_back(integer("registration", "max_source_points", SYLVA_REG(max_source_points), 10,
+                        1'000'000, "points of a scan matched against the map"));
+    s.push_back(integer("registration", "max_map_points_per_scan",
+                        SYLVA_REG(max_map_points_per_scan), 10, 10'000'000,
+                        "points of a scan put into the map"));
+    s.push_back(integer("registration", "map_max_voxels", SYLVA_REG(map_max_voxels), 1024, 1U << 30,
+                        "capacity of the plane map (a power of two)"));
+    s.push_back(integer("registration", "min_voxel_points", SYLVA_REG(min_voxel_points), 3, 100000,
+                        "points a voxel needs before its plane is used"));
+    s.push_back(real("registration", "max_flatness", SYLVA_REG(max_flatness), 0.0, 1.0,
+                     "a voxel is a plane when its smallest covariance eigenvalue is at most this "
+                     "share of the middle one"));
+    s.push_back(real("registration", "max_match_distance_m", SYLVA_REG(max_match_distance_m), 0.001,
+                     10.0, "a point farther from every plane's centre is not matched"));
+    s.push_back(real("registration", "kernel_m", SYLVA_REG(kernel_m), 0.0001, 10.0,
+                     "Geman-McClure scale of the point-to-plane distance"));
+    s.push_back(integer("registration", "min_matches", SYLVA_REG(min_matches), 1, 10'000'000,
+                        "a scan matching fewer planes keeps the previous scan's correction"));
+    s.push_back(real("registration", "max_step_m", SYLVA_REG(max_step_m), 0.0001, 100.0,
+                     "a scan whose correction moves its sensor farther than this from the "
+                     "previous scan's keeps the previous correction"));
+#undef SYLVA_REG
     // [terrain] Sec. III-B, CSF
     s.push_back(real("terrain", "cloth_resolution_m", SYLVA_AT(method.terrain.cloth_resolution_m),
                      0.05, 10.0, "cloth grid spacing"));

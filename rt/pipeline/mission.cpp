@@ -93,6 +93,10 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
             " x payload.voxel_buffer_ratio = " + fmt(m.payload.voxel_buffer_ratio, 2) + ")",
         voxel_sink_->buffer_bytes());
   add("payload accumulator (payload.max_points = " + payload + ")", accumulator_.buffer_bytes());
+  if (accumulator_.registration_buffer_bytes() > 0)
+    add("scan registration's plane map (registration.map_max_voxels = " +
+            std::to_string(m.payload.registration.map_max_voxels) + ")",
+        accumulator_.registration_buffer_bytes());
   add("payload segmenter (payload.max_points = " + payload + ", segmentation.max_band_points = " +
           std::to_string(m.segmentation.max_band_points) + ")",
       segmenter_.buffer_bytes());

@@ -183,7 +183,7 @@ class Mission {
   [[nodiscard]] const PoseGraphView& poses() const { return poses_; }
   [[nodiscard]] const MissionCounters& counters() const { return counters_; }
   [[nodiscard]] const std::vector<PayloadTiming>& timings() const { return timings_; }
-  [[nodiscard]] const AccumulatorStats& accumulator_stats() const { return accumulator_.stats(); }
+  [[nodiscard]] AccumulatorStats accumulator_stats() const { return accumulator_.stats(); }
 
   /// One buffer that configure() sized, for the memory budget (rt/memory_budget.hpp).
   struct BufferSize {

@@ -112,6 +112,10 @@ TEST(Runtime, TheBudgetCountsTheMissionsBuffersAsConfigured) {
   EXPECT_NE(s.error().message.find("tree database (tree_manager.max_cluster_points = 40000000"),
             std::string::npos)
       << s.error().message;
+  EXPECT_NE(s.error().message.find("scan registration's plane map (registration.map_max_voxels = "
+                                   "262144): 20.1 MB"),
+            std::string::npos)
+      << s.error().message;
   // Smaller capacities fit, and the items are reported.
   config.method.payload.max_points = 1'000'000;
   config.method.segmentation.max_band_points = 200'000;
@@ -119,6 +123,7 @@ TEST(Runtime, TheBudgetCountsTheMissionsBuffersAsConfigured) {
   config.method.global_terrain.max_cells = 4'000'000;
   config.method.reconstruction.max_tree_points = 1'000'000;
   config.runtime.memory.max_pose_samples = 36'000;
+  config.method.payload.registration.map_max_voxels = 16'384;
   Runtime smaller;
   const Status fits = smaller.configure(config, {}, source, source, clock);
   ASSERT_TRUE(fits) << fits.error().message;

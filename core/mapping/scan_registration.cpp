@@ -1,0 +1,276 @@
+// ScanRegistration (see scan_registration.hpp).
+#include "core/mapping/scan_registration.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+namespace sylva {
+namespace {
+// Voxel indices are packed into 21 bits each: +-2^20 voxels, +-157 km at 15 cm.
+constexpr std::int64_t kIndexOffset = std::int64_t{1} << 20;
+constexpr std::int64_t kIndexMask = (std::int64_t{1} << 21) - 1;
+
+std::int64_t pack(std::int64_t ix, std::int64_t iy, std::int64_t iz) {
+  return (((ix + kIndexOffset) & kIndexMask) << 42) | (((iy + kIndexOffset) & kIndexMask) << 21) |
+         ((iz + kIndexOffset) & kIndexMask);
+}
+
+Eigen::Vector3f corner_of(std::int64_t key, float voxel_m) {
+  const auto ix = ((key >> 42) & kIndexMask) - kIndexOffset;
+  const auto iy = ((key >> 21) & kIndexMask) - kIndexOffset;
+  const auto iz = (key & kIndexMask) - kIndexOffset;
+  return Eigen::Vector3f(static_cast<float>(ix), static_cast<float>(iy), static_cast<float>(iz)) *
+         voxel_m;
+}
+
+// A translation-and-rotation step of the left correction, from its 6-vector (rotation first).
+Eigen::Isometry3d exp_step(const Eigen::Matrix<double, 6, 1>& step) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d w = step.head<3>();
+  const double angle = w.norm();
+  if (angle > 0) t.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+  t.translation() = step.tail<3>();
+  return t;
+}
+}  // namespace
+
+Status ScanRegistration::configure(const PayloadRegistrationConfig& config,
+                                   std::size_t max_points_per_scan) {
+  config_ = config;
+  if (!enabled()) {
+    voxels_.allocate(0);
+    source_.allocate(0);
+    touched_.allocate(0);
+    return {};
+  }
+  if (!std::has_single_bit(config.map_max_voxels) || config.map_max_voxels < 1024) {
+    return fail(ErrorCode::kInvalidArgument,
+                "registration.map_max_voxels must be a power of two >= 1024, not " +
+                    std::to_string(config.map_max_voxels));
+  }
+  if (!(config.map_voxel_m > 0) || !(config.max_match_distance_m > 0) || !(config.kernel_m > 0)) {
+    return fail(ErrorCode::kInvalidArgument,
+                "registration: map_voxel_m, max_match_distance_m and kernel_m must be positive");
+  }
+  inverse_voxel_ = static_cast<float>(1.0 / config.map_voxel_m);
+  voxels_.allocate(config.map_max_voxels);
+  for (std::size_t i = 0; i < config.map_max_voxels; ++i) (void)voxels_.try_push_back(Voxel{});
+  mask_ = config.map_max_voxels - 1;
+  // Open addressing stays fast below three quarters full.
+  max_used_voxels_ = config.map_max_voxels / 4 * 3;
+  source_.allocate(std::min<std::size_t>(config.max_source_points, max_points_per_scan));
+  touched_.allocate(std::min<std::size_t>(config.max_map_points_per_scan, max_points_per_scan));
+  reset();
+  stats_ = {};
+  return {};
+}
+
+void ScanRegistration::reset() {
+  for (Voxel& v : voxels_) v = Voxel{};
+  used_voxels_ = 0;
+  scan_index_ = 0;
+  correction_ = Eigen::Isometry3d::Identity();
+}
+
+std::int64_t ScanRegistration::key_of(const Eigen::Vector3f& p) const {
+  return pack(static_cast<std::int64_t>(std::floor(p.x() * inverse_voxel_)),
+              static_cast<std::int64_t>(std::floor(p.y() * inverse_voxel_)),
+              static_cast<std::int64_t>(std::floor(p.z() * inverse_voxel_)));
+}
+
+std::size_t ScanRegistration::slot_of(std::int64_t key) const {
+  const auto h = static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ull;
+  return static_cast<std::size_t>(h >> 32) & mask_;
+}
+
+const ScanRegistration::Voxel* ScanRegistration::find(std::int64_t key) const {
+  for (std::size_t s = slot_of(key);; s = (s + 1) & mask_) {
+    const Voxel& v = voxels_[s];
+    if (v.key == key) return &v;
+    if (v.key == kEmpty) return nullptr;
+  }
+}
+
+ScanRegistration::Voxel* ScanRegistration::find_or_insert(std::int64_t key) {
+  for (std::size_t s = slot_of(key);; s = (s + 1) & mask_) {
+    Voxel& v = voxels_[s];
+    if (v.key == key) return &v;
+    if (v.key == kEmpty) {
+      if (used_voxels_ >= max_used_voxels_) return nullptr;
+      v.key = key;
+      ++used_voxels_;
+      return &v;
+    }
+  }
+}
+
+void ScanRegistration::refit_plane(Voxel& v) const {
+  v.normal.setZero();
+  const auto voxel_m = static_cast<float>(config_.map_voxel_m);
+  const float n = static_cast<float>(v.count);
+  const Eigen::Vector3f local = v.sum / n;
+  v.mean = corner_of(v.key, voxel_m) + local;
+  if (v.count < static_cast<std::uint32_t>(std::max(config_.min_voxel_points, 3))) return;
+  Eigen::Matrix3f cov;
+  cov << v.sxx / n, v.sxy / n, v.sxz / n,  //
+      v.sxy / n, v.syy / n, v.syz / n,     //
+      v.sxz / n, v.syz / n, v.szz / n;
+  cov -= local * local.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eigen;
+  eigen.computeDirect(cov);
+  const Eigen::Vector3f values = eigen.eigenvalues();  // ascending
+  if (!(values(1) > 0) || values(0) > static_cast<float>(config_.max_flatness) * values(1)) return;
+  v.normal = eigen.eigenvectors().col(0).normalized();
+}
+
+void ScanRegistration::insert(std::span<const Point3f> points,
+                              const Eigen::Vector3d& sensor_anchor) {
+  const auto range2 = static_cast<float>(config_.max_range_m * config_.max_range_m);
+  const Eigen::Vector3f sensor = sensor_anchor.cast<float>();
+  const auto voxel_m = static_cast<float>(config_.map_voxel_m);
+  const std::size_t stride = std::max<std::size_t>(
+      1, points.size() / std::max<std::size_t>(1, config_.max_map_points_per_scan));
+  touched_.clear();
+  for (std::size_t i = 0; i < points.size(); i += stride) {
+    const Eigen::Vector3f p(points[i].x_m, points[i].y_m, points[i].z_m);
+    if ((p - sensor).squaredNorm() > range2) continue;
+    const std::int64_t key = key_of(p);
+    Voxel* v = find_or_insert(key);
+    if (v == nullptr) {
+      ++stats_.map_full;
+      continue;
+    }
+    const Eigen::Vector3f q = p - corner_of(key, voxel_m);
+    ++v->count;
+    v->sum += q;
+    v->sxx += q.x() * q.x();
+    v->sxy += q.x() * q.y();
+    v->sxz += q.x() * q.z();
+    v->syy += q.y() * q.y();
+    v->syz += q.y() * q.z();
+    v->szz += q.z() * q.z();
+    if (v->touched_scan != scan_index_ + 1) {
+      v->touched_scan = scan_index_ + 1;
+      (void)touched_.try_push_back(static_cast<std::uint32_t>(v - voxels_.data()));
+    }
+  }
+  for (const std::uint32_t s : touched_) refit_plane(voxels_[s]);
+}
+
+bool ScanRegistration::solve_step(const Eigen::Isometry3d& estimate,
+                                  Eigen::Matrix<double, 6, 1>& step) const {
+  Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+  const Eigen::Matrix3f rotation = estimate.linear().cast<float>();
+  const Eigen::Vector3f translation = estimate.translation().cast<float>();
+  const auto max_match2 =
+      static_cast<float>(config_.max_match_distance_m * config_.max_match_distance_m);
+  const double kernel2 = config_.kernel_m * config_.kernel_m;
+  int matches = 0;
+  for (const Eigen::Vector3f& p : source_) {
+    const Eigen::Vector3f x = rotation * p + translation;
+    // The point's voxel and the seven neighbours on the sides it lies nearest.
+    const Eigen::Vector3f f = x * inverse_voxel_;
+    const Eigen::Vector3f cell = f.array().floor();
+    const Eigen::Vector3f frac = f - cell;
+    const std::int64_t ix = static_cast<std::int64_t>(cell.x());
+    const std::int64_t iy = static_cast<std::int64_t>(cell.y());
+    const std::int64_t iz = static_cast<std::int64_t>(cell.z());
+    const std::int64_t sx = frac.x() < 0.5f ? -1 : 1;
+    const std::int64_t sy = frac.y() < 0.5f ? -1 : 1;
+    const std::int64_t sz = frac.z() < 0.5f ? -1 : 1;
+    const Voxel* best = nullptr;
+    float best_d2 = max_match2;
+    for (int c = 0; c < 8; ++c) {
+      const Voxel* v = find(pack(ix + ((c & 1) != 0 ? sx : 0), iy + ((c & 2) != 0 ? sy : 0),
+                                 iz + ((c & 4) != 0 ? sz : 0)));
+      if (v == nullptr || v->normal.isZero()) continue;
+      const float d2 = (x - v->mean).squaredNorm();
+      if (d2 < best_d2) {
+        best_d2 = d2;
+        best = v;
+      }
+    }
+    if (best == nullptr) continue;
+    const Eigen::Vector3d n = best->normal.cast<double>();
+    const Eigen::Vector3d xd = x.cast<double>();
+    const double r = n.dot(xd - best->mean.cast<double>());
+    const double e = 1.0 + r * r / kernel2;
+    const double w = 1.0 / (e * e);
+    Eigen::Matrix<double, 6, 1> j;
+    j.head<3>() = xd.cross(n);
+    j.tail<3>() = n;
+    h.noalias() += w * j * j.transpose();
+    g.noalias() += w * r * j;
+    ++matches;
+  }
+  if (matches < config_.min_matches) return false;
+  // A small prior keeps directions the scan does not constrain (a bare slope) where they were.
+  h.diagonal().array() += 1.0;
+  step = -h.ldlt().solve(g);
+  return step.allFinite();
+}
+
+const Eigen::Isometry3d& ScanRegistration::register_scan(std::span<Point3f> points,
+                                                         const Eigen::Vector3d& sensor_anchor) {
+  if (!enabled()) return correction_;
+  if (scan_index_ == 0 || used_voxels_ == 0) {
+    ++stats_.scans_first;
+  } else {
+    // The matched points: near the sensor, spread over the scan by a stride.
+    const auto range2 = config_.max_range_m * config_.max_range_m;
+    std::size_t near = 0;
+    for (const Point3f& p : points) {
+      const Eigen::Vector3d d = Eigen::Vector3d(p.x_m, p.y_m, p.z_m) - sensor_anchor;
+      if (d.squaredNorm() <= range2) ++near;
+    }
+    const std::size_t stride = std::max<std::size_t>(1, near / std::max<std::size_t>(1, source_.capacity()));
+    source_.clear();
+    std::size_t k = 0;
+    for (const Point3f& p : points) {
+      const Eigen::Vector3d d = Eigen::Vector3d(p.x_m, p.y_m, p.z_m) - sensor_anchor;
+      if (d.squaredNorm() > range2) continue;
+      if (k++ % stride != 0) continue;
+      if (!source_.try_push_back(Eigen::Vector3f(p.x_m, p.y_m, p.z_m))) break;
+    }
+    Eigen::Isometry3d estimate = correction_;
+    bool matched = true;
+    for (std::int32_t it = 0; it < config_.max_iterations; ++it) {
+      Eigen::Matrix<double, 6, 1> step;
+      if (!solve_step(estimate, step)) {
+        matched = false;
+        break;
+      }
+      estimate = exp_step(step) * estimate;
+      if (step.tail<3>().norm() < 1e-5 && step.head<3>().norm() < 1e-6) break;
+    }
+    if (!matched) {
+      ++stats_.scans_few_matches;
+    } else {
+      // How far the change of correction moves the sensor itself.
+      const Eigen::Vector3d at_sensor = estimate * sensor_anchor - correction_ * sensor_anchor;
+      if (at_sensor.norm() > config_.max_step_m) {
+        ++stats_.scans_step_too_large;
+      } else {
+        correction_ = estimate;
+        ++stats_.scans_registered;
+      }
+    }
+  }
+  const Eigen::Matrix3f rotation = correction_.linear().cast<float>();
+  const Eigen::Vector3f translation = correction_.translation().cast<float>();
+  for (Point3f& p : points) {
+    const Eigen::Vector3f q = rotation * Eigen::Vector3f(p.x_m, p.y_m, p.z_m) + translation;
+    p = {q.x(), q.y(), q.z()};
+  }
+  insert(points, correction_ * sensor_anchor);
+  ++scan_index_;
+  return correction_;
+}
+
+}  // namespace sylva
