@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -166,6 +167,104 @@ TEST_F(AccumulatorTest, SteadyStateAllocatesNothing) {
   });
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(accumulator.stats().payloads, 1u);
+}
+
+/// A plot with ground and eight poles, and an odometry that drifts 1 cm per metre sideways and
+/// 0.3 cm per metre up: the payload's poles are smeared by the drift unless the scans are
+/// registered (ScanRegistration inside the accumulator).
+class DriftingOdometryTest : public ::testing::Test {
+ protected:
+  static constexpr double kPoleRadius = 0.15;
+  static Eigen::Vector3d pole(int i) { return {1000.0 + 1.5 * i, i % 2 == 0 ? 2003.0 : 1996.5, 0}; }
+  static double ground(double x, double y) {
+    return 0.3 * std::sin(x / 3.0) + 0.2 * std::cos(y / 4.0);
+  }
+  static Pose truth(StampNs t) {
+    const double s = to_seconds(t);
+    return Pose{{1000.0 + s, 2000.0, 1.5}, {1, 0, 0, 0}};
+  }
+  static Pose odometry(StampNs t) {
+    Pose p = truth(t);
+    const double walked = to_seconds(t);
+    p.translation_m.y_m += 0.01 * walked;
+    p.translation_m.z_m += 0.003 * walked;
+    return p;
+  }
+  void SetUp() override {
+    for (double x = 985.0; x <= 1025.0; x += 0.2) {
+      for (double y = 1985.0; y <= 2015.0; y += 0.2) world.emplace_back(x, y, ground(x, y));
+    }
+    for (int i = 0; i < 8; ++i) {
+      const Eigen::Vector3d c = pole(i);
+      for (double z = 0; z < 4.0; z += 0.03) {
+        for (double a = 0; a < 2 * M_PI; a += 0.02 / kPoleRadius) {
+          world.emplace_back(c.x() + kPoleRadius * std::cos(a), c.y() + kPoleRadius * std::sin(a),
+                             ground(c.x(), c.y()) + z);
+        }
+      }
+    }
+  }
+  /// The RMS distance of the payload's pole points from the true pole surfaces (centre frame).
+  double pole_rms(bool registered) {
+    PayloadConfig config;
+    config.path_length_m = 10.0;
+    config.range_crop_m = 12.0;
+    config.registration.max_iterations = registered ? 8 : 0;
+    PayloadAccumulator accumulator;
+    EXPECT_TRUE(accumulator.configure(config, 200'000, 4'000'000, 10'000));
+    CollectSink sink(4'000'000);
+    for (StampNs t = 0; t <= 11'000 * kMs; t += 10 * kMs)
+      accumulator.add_odometry({t, odometry(t)});
+    std::vector<LidarPoint> scan;
+    for (StampNs t = 0; t + 100 * kMs <= 10'500 * kMs && !accumulator.payload_complete();
+         t += 100 * kMs) {
+      scan.clear();
+      const Eigen::Isometry3d sensor_from_world = to_isometry(truth(t + 50 * kMs)).inverse();
+      for (std::size_t i = 0; i < world.size(); ++i) {
+        const Eigen::Vector3d s = sensor_from_world * world[i];
+        if (s.norm() > 12.0) continue;
+        LidarPoint p;
+        p.x_m = static_cast<float>(s.x());
+        p.y_m = static_cast<float>(s.y());
+        p.z_m = static_cast<float>(s.z());
+        p.time_offset_ns = 50 * kMs;  // the sensor stands still within a revolution here
+        scan.push_back(p);
+      }
+      accumulator.add_scan(ScanHeader{t, 0, static_cast<std::uint32_t>(scan.size()), 0}, scan,
+                           sink);
+    }
+    EXPECT_TRUE(accumulator.payload_complete());
+    auto payload = accumulator.finish(sink);
+    EXPECT_TRUE(payload);
+    if (!payload) return 0.0;
+    const Eigen::Isometry3d centre = to_isometry(truth(payload->stamp_ns));
+    double sum = 0;
+    std::size_t n = 0;
+    for (const Point3f& p : payload->points) {
+      const Eigen::Vector3d w = centre * Eigen::Vector3d(p.x_m, p.y_m, p.z_m);
+      for (int i = 0; i < 8; ++i) {
+        const double d = std::hypot(w.x() - pole(i).x(), w.y() - pole(i).y());
+        if (d < 0.4 && w.z() > ground(pole(i).x(), pole(i).y()) + 0.5) {
+          sum += (d - kPoleRadius) * (d - kPoleRadius);
+          ++n;
+        }
+      }
+    }
+    EXPECT_GT(n, 10'000u);
+    return n > 0 ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
+  }
+  std::vector<Eigen::Vector3d> world;
+};
+
+TEST_F(DriftingOdometryTest, RegisteredScansKeepThePolesSharp) {
+  const double odometry_only = pole_rms(false);
+  const double registered = pole_rms(true);
+  // 10 cm of sideways drift over the payload: +-5 cm about the centre, which smears the poles'
+  // surfaces by about 1.8 cm RMS with the odometry alone.
+  EXPECT_GT(odometry_only, 0.015);
+  EXPECT_LT(registered, 0.005) << "odometry only: " << odometry_only;
+  std::printf("pole surface RMS: odometry only %.4f m, registered %.4f m\n", odometry_only,
+              registered);
 }
 
 }  // namespace
