@@ -1,13 +1,12 @@
 // ScanRegistration (see scan_registration.hpp).
 #include "core/mapping/scan_registration.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <string>
-
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 namespace sylva {
 namespace {
@@ -229,7 +228,8 @@ const Eigen::Isometry3d& ScanRegistration::register_scan(std::span<Point3f> poin
       const Eigen::Vector3d d = Eigen::Vector3d(p.x_m, p.y_m, p.z_m) - sensor_anchor;
       if (d.squaredNorm() <= range2) ++near;
     }
-    const std::size_t stride = std::max<std::size_t>(1, near / std::max<std::size_t>(1, source_.capacity()));
+    const std::size_t stride =
+        std::max<std::size_t>(1, near / std::max<std::size_t>(1, source_.capacity()));
     source_.clear();
     std::size_t k = 0;
     for (const Point3f& p : points) {

@@ -17,10 +17,9 @@
 // Not thread-safe: owned by the accumulator. No allocation after configure().
 #pragma once
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <span>
-
-#include <Eigen/Geometry>
 
 #include "core/base/buffer_bytes.hpp"
 #include "core/base/fixed_vector.hpp"
@@ -32,11 +31,11 @@ namespace sylva {
 
 /// What happened to the scans given to register_scan().
 struct RegistrationStats {
-  std::uint64_t scans_registered = 0;    ///< matched; their correction was updated
-  std::uint64_t scans_first = 0;         ///< the first scan of a payload: the map's reference
-  std::uint64_t scans_few_matches = 0;   ///< fewer than min_matches planes: previous correction
+  std::uint64_t scans_registered = 0;      ///< matched; their correction was updated
+  std::uint64_t scans_first = 0;           ///< the first scan of a payload: the map's reference
+  std::uint64_t scans_few_matches = 0;     ///< fewer than min_matches planes: previous correction
   std::uint64_t scans_step_too_large = 0;  ///< the correction jumped: previous correction kept
-  std::uint64_t map_full = 0;            ///< points not put into the map for want of voxels
+  std::uint64_t map_full = 0;              ///< points not put into the map for want of voxels
 };
 
 class ScanRegistration {

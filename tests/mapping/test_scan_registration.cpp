@@ -52,7 +52,8 @@ std::vector<Point3f> placed(const std::vector<Eigen::Vector3d>& world,
   out.reserve(world.size());
   for (const auto& w : world) {
     const Eigen::Vector3d p = error * w;
-    out.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
+    out.push_back(
+        {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
   }
   return out;
 }
@@ -68,7 +69,8 @@ double rms_error(const std::vector<Point3f>& points, const std::vector<Eigen::Ve
 
 Eigen::Isometry3d drift(double dx, double dy, double dz, double yaw_deg) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.linear() =
+      Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   t.translation() = Eigen::Vector3d(dx, dy, dz);
   return t;
 }
