@@ -128,8 +128,11 @@ struct ReconstructionConfig {
   /// tall) read 8 to 16 cm where the odometry's drift inside a payload smears them, and their
   /// stacks end at their tops; an inventory tree's stack usually climbs above 5 m. A thicker stub
   /// stays listed. It costs recall: a few thin true trees with short stacks go too
-  /// (docs/RESULTS_LOG.md, "The sapling rule"). 0 for either disables the rule.
-  double sapling_max_stem_height_m = 5.0;
+  /// (docs/RESULTS_LOG.md, "The sapling rule"). 0 for either disables the rule. Off by default
+  /// since the scans of a payload are registered ([registration]): saplings no longer smear
+  /// past the caliper limit, and the rule then took more true trees than it saved precision
+  /// (RESULTS_LOG.md, "Registering the scans of a payload"); 5.0 turns it on.
+  double sapling_max_stem_height_m = 0.0;
   double sapling_max_dbh_m = 0.20;
   CircleFitterKind fitter = CircleFitterKind::kRht;
   double canopy_min_height_m = 2.0;             ///< above the global terrain

@@ -215,6 +215,22 @@ TEST_F(EvaluationTest, ExtraDetectionLowersPrecision) {
   EXPECT_NEAR(r.precision, 4.0 / 5.0, 1e-12);
 }
 
+TEST_F(EvaluationTest, ADetectionJustBeyondThePlotEdgeStillMatchesItsTree) {
+  // The truth's terrain spans [-0.5, 5.5] m: trees 2-4 stand on or beyond its edge, and their
+  // detections (5 cm off in x) lie outside it. They are kept because a true tree is within the
+  // match radius; a detection far beyond the plot is not counted.
+  write_result({.extra_rows = "999,30,30,100,0.2,10,5,0,0.1,1,1,90,2,1,0.5\n"});
+  EvaluationOptions o = plain();
+  o.restrict_to_plot = true;
+  const EvaluationReport r = run(o);
+  EXPECT_EQ(r.outside_plot, 1U);
+  EXPECT_EQ(r.detections, 4U);
+  EXPECT_EQ(r.tp, 3U);
+  EXPECT_EQ(r.matched_small, 1U);
+  EXPECT_EQ(r.fp, 0U);
+  EXPECT_DOUBLE_EQ(r.recall, 1.0);
+}
+
 TEST_F(EvaluationTest, FalseDetectionsOnSaplingsAreCountedApart) {
   // Two false detections: one 0.2 m from a sapling of the truth, one 2 m from any.
   write(root_ / "truth/saplings.csv",
