@@ -26,7 +26,9 @@ struct PayloadRegistrationConfig {
   std::uint32_t max_map_points_per_scan = 20000;  ///< points of a scan put into the map
   std::uint32_t map_max_voxels = 262'144;         ///< hash grid capacity (power of two)
   std::int32_t min_voxel_points = 6;              ///< points a voxel needs before its plane is used
-  double max_flatness = 0.3;           ///< smallest / middle covariance eigenvalue of a plane
+  double max_flatness = 0.3;    ///< smallest / middle covariance eigenvalue of a plane
+  double min_planarity = 0.05;  ///< middle / largest eigenvalue: one laser ring's line is no plane
+  double min_constraint_ratio = 0.01;  ///< weaker directions of a match keep their value
   double max_match_distance_m = 0.12;  ///< a point farther from every voxel mean is not matched
   double kernel_m = 0.02;              ///< Geman-McClure scale of the point-to-plane distance
   std::int32_t min_matches = 150;  ///< fewer matched planes: the scan keeps the previous correction

@@ -31,7 +31,7 @@ Status PayloadAccumulator::configure(const PayloadConfig& config, std::size_t ma
   scan_buffer_.allocate(max_points_per_scan);
   payload_points_.allocate(max_payload_points);
   path_.allocate(static_cast<std::size_t>(config.path_length_m * 2.0) + 64);
-  corrections_.allocate(max_odometry_samples);
+  corrections_.allocate(config.registration.max_iterations > 0 ? max_odometry_samples : 0);
   if (auto s = registration_.configure(config.registration, max_points_per_scan); !s) return s;
   stats_ = {};
   started_ = false;
@@ -145,7 +145,8 @@ void PayloadAccumulator::add_scan(const ScanHeader& header, std::span<const Lida
       std::move(corrections_.begin() + 1, corrections_.end(), corrections_.begin());
       corrections_.pop_back();
     }
-    (void)corrections_.try_push_back({header.stamp_ns, from_isometry(correction)});
+    // Keyed by the scan's last firing, where `sensor` (the last deskew pose) was.
+    (void)corrections_.try_push_back({last_stamp_ns_, from_isometry(correction)});
   }
   stats_.dropped_sink_full += sink.add(scan_buffer_.span());
 }

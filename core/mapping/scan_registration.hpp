@@ -11,8 +11,8 @@
 // are flat enough. A scan is matched point-to-plane, with a Geman-McClure weight, by Gauss-Newton
 // on a correction T_anchor (a rigid transform of the anchor frame) that starts from the previous
 // scan's. A scan that matches too few planes, or whose correction jumps by more than the
-// configured step, keeps the previous correction and is counted. Every scan, registered or not,
-// then goes into the map with its correction. reset() starts the next payload's map.
+// configured step, keeps the previous correction and is counted. The scan then goes into the map
+// with its correction, unless its correction jumped. reset() starts the next payload's map.
 //
 // Not thread-safe: owned by the accumulator. No allocation after configure().
 #pragma once
@@ -58,15 +58,15 @@ class ScanRegistration {
   [[nodiscard]] const RegistrationStats& stats() const noexcept { return stats_; }
   [[nodiscard]] std::size_t map_voxels() const noexcept { return used_voxels_; }
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
-    return sylva::buffer_bytes_of(voxels_, source_, touched_);
+    return sylva::buffer_bytes_of(voxels_, used_slots_, source_, touched_);
   }
 
-  /// The voxels' plane statistics (public for tests: the map is the class's one data structure).
+  /// One voxel of the map: its points' sums and the plane fitted to them.
   struct Voxel {
     std::int64_t key = kEmpty;
     std::uint32_t count = 0;
     std::uint32_t touched_scan = 0;
-    Eigen::Vector3f sum{Eigen::Vector3f::Zero()};  ///< relative to the voxel's corner
+    Eigen::Vector3f sum{Eigen::Vector3f::Zero()};  ///< relative to the voxel's centre
     float sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
     Eigen::Vector3f mean{Eigen::Vector3f::Zero()};    ///< anchor frame
     Eigen::Vector3f normal{Eigen::Vector3f::Zero()};  ///< zero when the points are not flat
@@ -80,13 +80,17 @@ class ScanRegistration {
   Voxel* find_or_insert(std::int64_t key);
   void refit_plane(Voxel& v) const;
   void insert(std::span<const Point3f> points, const Eigen::Vector3d& sensor_anchor);
-  /// One Gauss-Newton step of the point-to-plane match; false when too few planes matched.
-  bool solve_step(const Eigen::Isometry3d& estimate, Eigen::Matrix<double, 6, 1>& step) const;
+  /// One Gauss-Newton step of the point-to-plane match, linearised about `pivot` (the corrected
+  /// sensor); false when too few planes matched.
+  bool solve_step(const Eigen::Isometry3d& estimate, const Eigen::Vector3d& pivot,
+                  Eigen::Matrix<double, 6, 1>& step) const;
 
   PayloadRegistrationConfig config_{};
   float inverse_voxel_ = 10.0f;
   FixedVector<Voxel> voxels_;  // open addressing, power-of-two size
   std::size_t mask_ = 0;
+  int hash_shift_ = 46;
+  FixedVector<std::uint32_t> used_slots_;  // the voxels reset() must clear
   std::size_t used_voxels_ = 0;
   std::size_t max_used_voxels_ = 0;
   FixedVector<Eigen::Vector3f> source_;  // the scan's points chosen for matching

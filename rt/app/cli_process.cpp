@@ -95,7 +95,7 @@ void print_summary(const Mission& mission, double seconds) {
         static_cast<unsigned long long>(a.dropped_sink_full));
   }
   const RegistrationStats& r = a.registration;
-  if (r.scans_registered + r.scans_few_matches + r.scans_step_too_large > 0) {
+  if (r.scans_first + r.scans_registered + r.scans_few_matches + r.scans_step_too_large > 0) {
     std::printf(
         "  registration: %llu scans matched to their payload, %llu first of a payload; kept the "
         "previous correction for %llu with too few planes and %llu whose correction jumped; %llu "

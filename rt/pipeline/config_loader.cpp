@@ -313,6 +313,13 @@ const std::vector<Field>& schema() {
     s.push_back(real("registration", "max_flatness", SYLVA_REG(max_flatness), 0.0, 1.0,
                      "a voxel is a plane when its smallest covariance eigenvalue is at most this "
                      "share of the middle one"));
+    s.push_back(real("registration", "min_planarity", SYLVA_REG(min_planarity), 0.0, 1.0,
+                     "a voxel is a plane only when its middle covariance eigenvalue is at least "
+                     "this share of the largest (the points of one laser ring form a line)"));
+    s.push_back(real("registration", "min_constraint_ratio", SYLVA_REG(min_constraint_ratio), 0.0,
+                     1.0,
+                     "a direction a scan constrains less than this share of its best-constrained "
+                     "one keeps its correction (a bare floor fixes no x, y or yaw)"));
     s.push_back(real("registration", "max_match_distance_m", SYLVA_REG(max_match_distance_m), 0.001,
                      10.0, "a point farther from every plane's centre is not matched"));
     s.push_back(real("registration", "kernel_m", SYLVA_REG(kernel_m), 0.0001, 10.0,

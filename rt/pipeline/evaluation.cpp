@@ -384,17 +384,15 @@ Result<EvaluationReport> evaluate(const TreeSet& truth, const TreeSet& unaligned
       y0 = std::min(y0, n.y_m);
       y1 = std::max(y1, n.y_m);
     }
-    // A detection just beyond the edge may be a tree on the edge, placed a few centimetres
-    // off: it stays when a true tree lies within the match radius.
-    const auto near_a_true_tree = [&](const ResultTree& d) {
-      return std::any_of(
-          truth.truth_trees.begin(), truth.truth_trees.end(), [&](const TruthTree& t) {
-            return std::hypot(t.x_m - d.x_m, t.y_m - d.y_m) <= options.match_radius_m;
-          });
-    };
+    // A tree on the edge may be placed a few centimetres beyond it.
+    const double e = options.plot_edge_tolerance_m;
+    x0 -= e;
+    x1 += e;
+    y0 -= e;
+    y1 += e;
     std::vector<ResultTree> inside;
     for (const ResultTree& t : result.result_trees) {
-      if ((t.x_m >= x0 && t.x_m <= x1 && t.y_m >= y0 && t.y_m <= y1) || near_a_true_tree(t)) {
+      if (t.x_m >= x0 && t.x_m <= x1 && t.y_m >= y0 && t.y_m <= y1) {
         inside.push_back(t);
       } else {
         ++outside_plot;

@@ -68,9 +68,11 @@ struct EvaluationOptions {
   bool align_to_truth = true;
   /// Count only detections inside the plot: the bounding box of the truth's terrain (dtm.csv),
   /// which is the plot the truth lists every tree of. The world beyond it has understorey but no
-  /// listed trees, so a detection there is neither right nor wrong (counted apart). A detection
-  /// beyond the edge but within match_radius_m of a true tree is kept (a tree on the edge).
+  /// listed trees, so a detection there is neither right nor wrong (counted apart).
   bool restrict_to_plot = true;
+  /// The plot's box grown by this for the restriction: a tree standing on the edge, placed a few
+  /// centimetres beyond it, still counts (twice the mean match distance after alignment).
+  double plot_edge_tolerance_m = 0.2;
   /// A false detection this close (XY) to a sapling of the truth is counted as standing on it.
   double sapling_radius_m = 0.3;
 };

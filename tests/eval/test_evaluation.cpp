@@ -216,19 +216,26 @@ TEST_F(EvaluationTest, ExtraDetectionLowersPrecision) {
 }
 
 TEST_F(EvaluationTest, ADetectionJustBeyondThePlotEdgeStillMatchesItsTree) {
-  // The truth's terrain spans [-0.5, 5.5] m: trees 2-4 stand on or beyond its edge, and their
-  // detections (5 cm off in x) lie outside it. They are kept because a true tree is within the
-  // match radius; a detection far beyond the plot is not counted.
-  write_result({.extra_rows = "999,30,30,100,0.2,10,5,0,0.1,1,1,90,2,1,0.5\n"});
+  // The truth's terrain spans [-0.5, 5.5] m. Tree 2's detection lies 0.15 m beyond its edge
+  // (within plot_edge_tolerance_m) and counts; tree 3's lies 0.3 m beyond it and does not, nor
+  // does tree 4's.
+  write_result({.tweak = [](Tree& t) {
+    if (t.id == 2) t.x_m = 5.6;  // written 5 cm further, at 5.65
+    if (t.id == 3) t.y_m = 5.8;
+    return true;
+  }});
   EvaluationOptions o = plain();
   o.restrict_to_plot = true;
   const EvaluationReport r = run(o);
-  EXPECT_EQ(r.outside_plot, 1U);
-  EXPECT_EQ(r.detections, 4U);
-  EXPECT_EQ(r.tp, 3U);
-  EXPECT_EQ(r.matched_small, 1U);
+  EXPECT_EQ(r.outside_plot, 2U);
+  EXPECT_EQ(r.detections, 2U);
+  EXPECT_EQ(r.tp, 2U);
+  EXPECT_EQ(r.fn, 1U);
   EXPECT_EQ(r.fp, 0U);
-  EXPECT_DOUBLE_EQ(r.recall, 1.0);
+  o.plot_edge_tolerance_m = 0.0;
+  const EvaluationReport strict = run(o);
+  EXPECT_EQ(strict.outside_plot, 3U);
+  EXPECT_EQ(strict.tp, 1U);
 }
 
 TEST_F(EvaluationTest, FalseDetectionsOnSaplingsAreCountedApart) {

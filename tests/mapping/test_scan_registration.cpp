@@ -79,8 +79,10 @@ class ScanRegistrationTest : public ::testing::Test {
  protected:
   void SetUp() override {
     // One scan builds the whole map here, so all of its points go in (a payload's map fills
-    // from many scans, each contributing max_map_points_per_scan).
+    // from many scans, each contributing max_map_points_per_scan). The drifts below jump in one
+    // scan as far as a payload's odometry drifts over forty, so the step limit is wider.
     config.max_map_points_per_scan = 1'000'000;
+    config.max_step_m = 0.3;
     ASSERT_TRUE(registration.configure(config, 400'000));
     // The payload's first scan, placed where it truly is: the map's reference.
     first_world = scan_of_scene(first_sensor, 1);
@@ -135,8 +137,11 @@ TEST_F(ScanRegistrationTest, ACorrectionJumpingFartherThanTheStepIsRefused) {
   const auto world = scan_of_scene(sensor, 2);
   const Eigen::Isometry3d error = drift(0.04, 0.0, 0.0, 0.0);
   auto points = placed(world, error);
+  const std::size_t voxels_before = registration.map_voxels();
   const Eigen::Isometry3d correction = registration.register_scan(points, error * sensor);
   EXPECT_EQ(registration.stats().scans_step_too_large, 1u);
+  // Refused scans stay out of the map (the sensor moved 1 m: it would have added voxels).
+  EXPECT_EQ(registration.map_voxels(), voxels_before);
   EXPECT_TRUE(correction.isApprox(Eigen::Isometry3d::Identity()));
   EXPECT_NEAR(rms_error(points, world), 0.04, 0.001);  // left where the odometry put it
 }
@@ -156,6 +161,83 @@ TEST_F(ScanRegistrationTest, ResetStartsAnEmptyMapWithNoCorrection) {
   registration.register_scan(again, error * sensor);
   EXPECT_EQ(registration.stats().scans_first, 2u);
   EXPECT_EQ(again.front().x_m, before.front().x_m);
+}
+
+TEST(ScanRegistration, AGroundOnlySceneLeavesTheDirectionsItCannotSeeAlone) {
+  // A bare flat floor fixes height, roll and pitch, but not x, y or yaw: those must stay.
+  PayloadRegistrationConfig config;
+  config.max_map_points_per_scan = 1'000'000;
+  config.max_step_m = 0.3;
+  ScanRegistration registration;
+  ASSERT_TRUE(registration.configure(config, 400'000));
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  const auto floor = [&](const Eigen::Vector3d& sensor) {
+    std::vector<Eigen::Vector3d> out;
+    for (double x = -10; x <= 10; x += 0.05) {
+      for (double y = -10; y <= 10; y += 0.05)
+        out.emplace_back(sensor.x() + x, sensor.y() + y, noise(rng));
+    }
+    return out;
+  };
+  auto first = placed(floor({0, 0, 1.5}), Eigen::Isometry3d::Identity());
+  registration.register_scan(first, {0, 0, 1.5});
+  const Eigen::Isometry3d error = drift(0.03, 0.02, 0.015, 0.0);
+  auto second = placed(floor({0.5, 0, 1.5}), error);
+  const Eigen::Isometry3d c =
+      registration.register_scan(second, error * Eigen::Vector3d(0.5, 0, 1.5));
+  EXPECT_EQ(registration.stats().scans_registered, 1u)
+      << registration.stats().scans_few_matches << " " << registration.stats().scans_step_too_large;
+  EXPECT_NEAR(c.translation().z(), -0.015, 0.002);                        // the height is corrected
+  EXPECT_LT(std::hypot(c.translation().x(), c.translation().y()), 0.002)  // x, y left alone
+      << c.translation().transpose() << " angle " << Eigen::AngleAxisd(c.linear()).angle();
+}
+
+TEST(ScanRegistration, ThePointsOfOneLaserRingAreNoPlane) {
+  // Rings on a flat floor 1 m apart: each voxel holds a piece of one line, thin across the ring
+  // (1 mm of range noise) and a little thicker up and down (4 mm). Such a voxel looks flat, but
+  // its "normal" is radial, not up; the planarity test refuses it, so nothing matches.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> radial(0.0, 0.001), vertical(0.0, 0.004);
+  const auto rings = [&](double dx) {
+    std::vector<Eigen::Vector3d> out;
+    for (double r = 2.0; r <= 11.0; r += 1.0) {
+      for (double a = 0; a < 2 * M_PI; a += 0.005 / r) {
+        const double rr = r + radial(rng);
+        out.emplace_back(dx + rr * std::cos(a), rr * std::sin(a), vertical(rng));
+      }
+    }
+    return out;
+  };
+  for (const double planarity : {0.05, 0.0}) {
+    PayloadRegistrationConfig config;
+    config.max_map_points_per_scan = 1'000'000;
+    config.min_planarity = planarity;
+    ScanRegistration registration;
+    ASSERT_TRUE(registration.configure(config, 400'000));
+    auto first = placed(rings(0.0), Eigen::Isometry3d::Identity());
+    registration.register_scan(first, {0, 0, 1.5});
+    auto second = placed(rings(0.0), Eigen::Isometry3d::Identity());
+    registration.register_scan(second, {0, 0, 1.5});
+    if (planarity > 0) {
+      EXPECT_EQ(registration.stats().scans_few_matches, 1u) << "min_planarity " << planarity;
+    } else {
+      EXPECT_EQ(registration.stats().scans_few_matches, 0u) << "min_planarity " << planarity;
+    }
+  }
+}
+
+TEST_F(ScanRegistrationTest, PointsWithoutCoordinatesAreNeitherMatchedNorMapped) {
+  const Eigen::Vector3d sensor(1.0, 0.3, 1.5);
+  const auto world = scan_of_scene(sensor, 2);
+  const Eigen::Isometry3d error = drift(0.01, 0.0, 0.0, 0.0);
+  auto points = placed(world, error);
+  for (std::size_t i = 0; i < points.size(); i += 10) points[i].x_m = std::nanf("");
+  registration.register_scan(points, error * sensor);
+  EXPECT_EQ(registration.stats().scans_registered, 1u);
+  EXPECT_TRUE(registration.correction().matrix().allFinite());
+  EXPECT_TRUE(std::isnan(points[0].x_m));
+  EXPECT_NEAR(points[1].x_m, world[1].x(), 0.004);
 }
 
 TEST(ScanRegistration, OffLeavesThePointsWhereTheOdometryPutThem) {

@@ -19,12 +19,11 @@ sylva_eval_cli_test(eval_good 0
   "TP / FN / FP +2 / 0 / 1 \\(matched to small: 0\\).*recall / precision +1.000 / 0.667.*terrain RMSE / bias +5.00 / 5.00 cm"
   eval --truth ${EF}/truth --result ${EF}/result --out ${CMAKE_CURRENT_BINARY_DIR}/eval_good_metrics
   --whole-map --no-align)
-# By default only detections inside the truth terrain's extent count (here a 0.25 m square around
-# the origin: trees 8 and 9 lie beyond it), or within the match radius of a true tree (tree 8,
-# 0.2 m from true tree 2; tree 9 is not). Without the alignment, which would move tree 7 across
-# the square's edge.
+# By default only detections inside the truth terrain's extent (grown by 0.2 m) count (here a
+# 0.25 m square around the origin: trees 8 and 9 lie beyond it). Without the alignment, which
+# would move tree 7 across the square's edge.
 sylva_eval_cli_test(eval_plot_only 0
-  "detections \\(recon.\\) +2 \\(2\\), 1 outside the plot.*TP / FN / FP +2 / 0 / 0"
+  "detections \\(recon.\\) +1 \\(1\\), 2 outside the plot.*TP / FN / FP +1 / 1 / 0"
   eval --truth ${EF}/truth --result ${EF}/result --out ${CMAKE_CURRENT_BINARY_DIR}/eval_plot_metrics
   --no-align)
 sylva_eval_cli_test(eval_bad_number 2

@@ -113,7 +113,7 @@ TEST(Runtime, TheBudgetCountsTheMissionsBuffersAsConfigured) {
             std::string::npos)
       << s.error().message;
   EXPECT_NE(s.error().message.find("scan registration's plane map (registration.map_max_voxels = "
-                                   "262144): 20.1 MB"),
+                                   "262144): 20.8 MB"),
             std::string::npos)
       << s.error().message;
   // Smaller capacities fit, and the items are reported.
