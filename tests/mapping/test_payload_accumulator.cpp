@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <random>
 #include <vector>
 
 #include "core/base/alloc_guard.hpp"
@@ -190,19 +191,31 @@ class DriftingOdometryTest : public ::testing::Test {
     p.translation_m.z_m += 0.003 * walked;
     return p;
   }
-  void SetUp() override {
+  /// One revolution's returns: like a scanner's, a fresh sample of the surfaces each time (the
+  /// ground every ~0.2 m, the poles every ~2-3 cm), with 3 mm of noise.
+  std::vector<Eigen::Vector3d> sample_world(std::uint32_t seed) const {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> jitter(-0.5, 0.5);
+    std::normal_distribution<double> noise(0.0, 0.003);
+    std::vector<Eigen::Vector3d> out;
     for (double x = 985.0; x <= 1025.0; x += 0.2) {
-      for (double y = 1985.0; y <= 2015.0; y += 0.2) world.emplace_back(x, y, ground(x, y));
+      for (double y = 1985.0; y <= 2015.0; y += 0.2) {
+        const double px = x + 0.2 * jitter(rng), py = y + 0.2 * jitter(rng);
+        out.emplace_back(px, py, ground(px, py) + noise(rng));
+      }
     }
     for (int i = 0; i < 8; ++i) {
       const Eigen::Vector3d c = pole(i);
       for (double z = 0; z < 4.0; z += 0.03) {
         for (double a = 0; a < 2 * M_PI; a += 0.02 / kPoleRadius) {
-          world.emplace_back(c.x() + kPoleRadius * std::cos(a), c.y() + kPoleRadius * std::sin(a),
-                             ground(c.x(), c.y()) + z);
+          const double pa = a + 0.02 / kPoleRadius * jitter(rng);
+          const double r = kPoleRadius + noise(rng);
+          out.emplace_back(c.x() + r * std::cos(pa), c.y() + r * std::sin(pa),
+                           ground(c.x(), c.y()) + z + 0.03 * jitter(rng));
         }
       }
     }
+    return out;
   }
   /// The RMS distance of the payload's pole points from the true pole surfaces (centre frame).
   double pole_rms(bool registered) {
@@ -220,6 +233,7 @@ class DriftingOdometryTest : public ::testing::Test {
          t += 100 * kMs) {
       scan.clear();
       const Eigen::Isometry3d sensor_from_world = to_isometry(truth(t + 50 * kMs)).inverse();
+      const auto world = sample_world(static_cast<std::uint32_t>(t / kMs));
       for (std::size_t i = 0; i < world.size(); ++i) {
         const Eigen::Vector3d s = sensor_from_world * world[i];
         if (s.norm() > 12.0) continue;
@@ -253,16 +267,17 @@ class DriftingOdometryTest : public ::testing::Test {
     EXPECT_GT(n, 10'000u);
     return n > 0 ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
   }
-  std::vector<Eigen::Vector3d> world;
 };
 
 TEST_F(DriftingOdometryTest, RegisteredScansKeepThePolesSharp) {
   const double odometry_only = pole_rms(false);
   const double registered = pole_rms(true);
   // 10 cm of sideways drift over the payload: +-5 cm about the centre, which smears the poles'
-  // surfaces by about 1.8 cm RMS with the odometry alone.
+  // surfaces by about 1.8 cm RMS with the odometry alone. Registered, what is left is mostly the
+  // surfaces' own 3 mm of noise.
   EXPECT_GT(odometry_only, 0.015);
-  EXPECT_LT(registered, 0.005) << "odometry only: " << odometry_only;
+  EXPECT_LT(registered, 0.008) << "odometry only: " << odometry_only;
+  EXPECT_LT(registered, odometry_only / 3.0);
   std::printf("pole surface RMS: odometry only %.4f m, registered %.4f m\n", odometry_only,
               registered);
 }
