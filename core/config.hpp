@@ -32,7 +32,8 @@ struct PayloadRegistrationConfig {
   double max_match_distance_m = 0.12;  ///< a point farther from every voxel mean is not matched
   double kernel_m = 0.02;              ///< Geman-McClure scale of the point-to-plane distance
   std::int32_t min_matches = 150;  ///< fewer matched planes: the scan keeps the previous correction
-  double max_step_m = 0.05;        ///< a scan's correction may move its sensor by at most this
+  double max_step_m = 0.05;  ///< a scan's change of correction may move it by at most this (sensor
+                             ///< + rotation at max_range_m)
 };
 
 /// Sec. III-A, local mapping.

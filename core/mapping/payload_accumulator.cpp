@@ -246,11 +246,6 @@ std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
   view.points = payload_points_.span();
   view.path = path_.span();
   view.path_length_m = walked;
-  if (!corrections_.empty()) {
-    const Point3d& t = odometry_[last].pose.translation_m;
-    const Eigen::Vector3d s(t.x_m - anchor_.x_m, t.y_m - anchor_.y_m, t.z_m - anchor_.z_m);
-    view.registration_shift_m = (to_isometry(corrections_.back().correction) * s - s).norm();
-  }
   ++stats_.payloads;
   started_ = false;
   payload_first_odometry_ = last;

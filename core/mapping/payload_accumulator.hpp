@@ -49,9 +49,6 @@ struct PayloadView {
   std::span<const Point3f> points;  ///< voxelised, cropped, sensor frame
   std::span<const Point3f> path;    ///< sensor positions along the path, sensor frame
   double path_length_m = 0.0;
-  /// How far the registration moved the payload's last scan against the odometry (at its
-  /// sensor); 0 without registration.
-  double registration_shift_m = 0.0;
 };
 
 /// The streaming sink the accumulator feeds (the voxel filter satisfies it).
