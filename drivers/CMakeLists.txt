@@ -15,5 +15,5 @@ file(GLOB_RECURSE SYLVA_DRIVERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 list(FILTER SYLVA_DRIVERS_SOURCES EXCLUDE REGEX "/drivers/(embree|http)/")
 add_library(sylva_drivers STATIC ${SYLVA_DRIVERS_SOURCES})
 target_link_libraries(sylva_drivers PUBLIC sylva_base sylva_hal sylva_embree Eigen3::Eigen PkgConfig::GPIOD
-                      PRIVATE tomlplusplus::tomlplusplus GDAL::GDAL SQLite::SQLite3)
+                      PRIVATE tomlplusplus::tomlplusplus GDAL::GDAL SQLite::SQLite3 PkgConfig::LIBDEFLATE)
 sylva_warnings(sylva_drivers)

@@ -8,6 +8,7 @@
 #   GDAL 3.6       -> drivers/export/gdal_export.cpp
 #   SQLite 3.40    -> drivers/store/tree_store.cpp
 #   cpp-httplib 0.11 -> drivers/http/live_server.cpp
+#   libdeflate 1.14 -> drivers/io/crc32.cpp
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nanoflann REQUIRED)
@@ -20,6 +21,8 @@ if(NOT SYLVA_PORTABLE_ONLY)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
   pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
+  # libdeflate 1.14: the CRC-32 of recordings, the tree store and pose datagrams (drivers/io/crc32.cpp)
+  pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
   find_package(GDAL 3 REQUIRED)
   find_package(SQLite3 REQUIRED)
   # cpp-httplib 0.11.4 (libcpp-httplib-dev): Debian ships httplib.h split into a header and a

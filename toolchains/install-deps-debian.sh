@@ -12,6 +12,8 @@ packages=(
   libeigen3-dev libnanoflann-dev libembree-dev libtbb-dev
   # hardware: GPIO (libgpiod 1.6), SocketCAN headers, systemd notify
   libgpiod-dev linux-libc-dev libsystemd-dev
+  # checksums (CRC-32 of recordings, the tree store, pose datagrams)
+  libdeflate-dev
   # configuration and command line
   libtomlplusplus-dev libcli11-dev
   # exports (GeoPackage, GeoTIFF; ogrinfo/gdalinfo for the tests) and the crash-safe tree store

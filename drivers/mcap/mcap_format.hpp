@@ -4,8 +4,8 @@
 // Everything here follows the MCAP specification (mcap.dev/spec, major version 0): records are
 // <opcode u8><content length u64 LE><content>; strings and Bytes/Array/Map fields carry uint32 (or
 // uint64 for chunk records and attachment data) byte-length prefixes. The CRC is the zlib /
-// ISO-HDLC CRC-32 (reflected polynomial 0xEDB88320, initial value and final xor 0xFFFFFFFF); its
-// table is computed at compile time. A stored CRC of 0 means "not computed" in every MCAP field.
+// ISO-HDLC CRC-32 (drivers/io/crc32.hpp). A stored CRC of 0 means "not computed" in every MCAP
+// field.
 #pragma once
 
 #include <array>
@@ -16,6 +16,8 @@
 #include <span>
 #include <string>
 #include <string_view>
+
+#include "drivers/io/crc32.hpp"
 
 namespace sylva::mcap {
 
@@ -56,34 +58,17 @@ using KeyValues = std::map<std::string, std::string>;
 /// The record's name in the specification, for messages ("Channel", "Data End", "opcode 0x42").
 std::string_view opcode_name(std::uint8_t opcode) noexcept;
 
-namespace detail {
-constexpr std::array<std::uint32_t, 256> make_crc_table() {
-  std::array<std::uint32_t, 256> table{};
-  for (std::uint32_t n = 0; n < 256; ++n) {
-    std::uint32_t c = n;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) != 0 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    table[n] = c;
-  }
-  return table;
-}
-inline constexpr std::array<std::uint32_t, 256> kCrcTable = make_crc_table();
-}  // namespace detail
-
-/// A running CRC-32: start with kCrcInit, feed bytes with crc32_update, finish with crc32_final.
+/// A running CRC-32 (drivers/io/crc32.hpp): start with kCrcInit, feed bytes with crc32_update,
+/// finish with crc32_final. The state is the register before the final xor.
 inline constexpr std::uint32_t kCrcInit = 0xFFFFFFFFu;
 inline std::uint32_t crc32_update(std::uint32_t state, std::span<const std::byte> bytes) noexcept {
-  for (const std::byte b : bytes) {
-    state = detail::kCrcTable[(state ^ static_cast<std::uint32_t>(b)) & 0xFFu] ^ (state >> 8);
-  }
-  return state;
+  return ~io::crc32(bytes, ~state);
 }
 inline constexpr std::uint32_t crc32_final(std::uint32_t state) noexcept {
   return state ^ 0xFFFFFFFFu;
 }
 /// The CRC-32 of `bytes` in one call (crc32("123456789") == 0xCBF43926).
-inline std::uint32_t crc32(std::span<const std::byte> bytes) noexcept {
-  return crc32_final(crc32_update(kCrcInit, bytes));
-}
+inline std::uint32_t crc32(std::span<const std::byte> bytes) noexcept { return io::crc32(bytes); }
 
 /// Little-endian loads from a buffer the caller has bounds-checked.
 inline std::uint16_t load_u16(const std::byte* p) noexcept {

@@ -11,17 +11,6 @@ namespace {
 static_assert(std::endian::native == std::endian::little ||
               std::endian::native == std::endian::big);
 
-constexpr std::array<std::uint32_t, 256> make_crc_table() {
-  std::array<std::uint32_t, 256> table{};
-  for (std::uint32_t i = 0; i < 256; ++i) {
-    std::uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) != 0 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    table[i] = c;
-  }
-  return table;
-}
-constexpr std::array<std::uint32_t, 256> kCrcTable = make_crc_table();
-
 void put_u64(std::span<std::byte> b, std::size_t at, std::uint64_t v) {
   for (std::size_t i = 0; i < 8; ++i) b[at + i] = static_cast<std::byte>((v >> (8 * i)) & 0xFFu);
 }
@@ -96,13 +85,6 @@ std::string hex8(std::uint32_t v) {
 }
 
 }  // namespace
-
-std::uint32_t crc32(std::span<const std::byte> bytes) noexcept {
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (const std::byte b : bytes)
-    c = kCrcTable[(c ^ static_cast<std::uint32_t>(b)) & 0xFFu] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
 
 std::size_t encode_odometry(const StampedPose& pose, std::uint32_t sequence,
                             std::span<std::byte, kOdometryDatagramBytes> out) noexcept {

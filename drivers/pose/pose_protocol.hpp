@@ -23,6 +23,7 @@
 
 #include "core/base/result.hpp"
 #include "core/base/types.hpp"
+#include "drivers/io/crc32.hpp"
 
 namespace sylva::pose {
 
@@ -62,8 +63,9 @@ struct Message {
   GraphFragment fragment{};    ///< kGraphFragment
 };
 
-/// CRC-32 (IEEE 802.3: reflected polynomial 0xEDB88320, initial value and final xor 0xFFFFFFFF).
-std::uint32_t crc32(std::span<const std::byte> bytes) noexcept;
+/// CRC-32 (IEEE 802.3: reflected polynomial 0xEDB88320, initial value and final xor 0xFFFFFFFF;
+/// drivers/io/crc32.hpp).
+using io::crc32;
 
 /// Writes an odometry datagram into `out` (kOdometryDatagramBytes); returns the bytes written.
 std::size_t encode_odometry(const StampedPose& pose, std::uint32_t sequence,

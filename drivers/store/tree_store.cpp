@@ -15,16 +15,6 @@ namespace {
 // Version 2 added the terrain's ground support after its heights; version 1 blobs still read.
 constexpr std::uint32_t kBlobVersion = 2;
 
-std::array<std::uint32_t, 256> make_crc_table() {
-  std::array<std::uint32_t, 256> table{};
-  for (std::uint32_t i = 0; i < 256; ++i) {
-    std::uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    table[i] = c;
-  }
-  return table;
-}
-
 class Writer {
  public:
   template <typename T>
@@ -173,13 +163,6 @@ bool decode_pose_graph(std::span<const std::byte> bytes, PoseGraphRecord& g) {
 }
 
 }  // namespace
-
-std::uint32_t crc32(std::span<const std::byte> bytes, std::uint32_t crc) {
-  static const std::array<std::uint32_t, 256> table = make_crc_table();
-  crc = ~crc;
-  for (std::byte b : bytes) crc = table[(crc ^ static_cast<std::uint32_t>(b)) & 0xFFu] ^ (crc >> 8);
-  return ~crc;
-}
 
 struct TreeStore::Db {
   sqlite3* handle = nullptr;

@@ -22,6 +22,7 @@
 
 #include "core/base/result.hpp"
 #include "core/base/types.hpp"
+#include "drivers/io/crc32.hpp"
 
 namespace sylva::store {
 
@@ -95,7 +96,7 @@ class TreeStore {
   std::unique_ptr<Db> db_;
 };
 
-/// CRC-32 (IEEE 802.3, reflected, as zlib) of `bytes`, continuing from `crc`.
-std::uint32_t crc32(std::span<const std::byte> bytes, std::uint32_t crc = 0);
+/// CRC-32 of `bytes`, continuing from `crc` (drivers/io/crc32.hpp).
+using io::crc32;
 
 }  // namespace sylva::store
