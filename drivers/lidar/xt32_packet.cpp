@@ -171,6 +171,13 @@ Status decode_xt32(const Xt32Packet& p, const SensorModel& model, const DecodeOp
   // In a dual packet, block 2k holds the last (or first) return and 2k+1 the strongest (or last).
   const bool second_is_strongest = p.return_mode == Xt32ReturnMode::kDualLastStrongest ||
                                    p.return_mode == Xt32ReturnMode::kDualFirstStrongest;
+  // A channel's elevation is fixed: its cosine and sine once per packet, not once per point.
+  std::array<double, kXt32Channels> cos_e{}, sin_e{};
+  for (std::size_t c = 0; c < kXt32Channels; ++c) {
+    const double e = static_cast<double>(model.channels[c].elevation_deg) * kDegToRad;
+    cos_e[c] = std::cos(e);
+    sin_e[c] = std::sin(e);
+  }
   for (std::size_t col = 0; col < columns; ++col) {
     const std::size_t first_block = col * n_returns;
     const double column_azimuth = static_cast<double>(p.blocks[first_block].azimuth) / 100.0;
@@ -224,8 +231,8 @@ Status decode_xt32(const Xt32Packet& p, const SensorModel& model, const DecodeOp
           continue;
         }
         const double a = azimuth * kDegToRad;
-        const double e = static_cast<double>(geo.elevation_deg) * kDegToRad;
-        const auto dir = beam_direction(LidarModel::kHesaiXt32, e, a);
+        const auto dir =
+            beam_direction(LidarModel::kHesaiXt32, cos_e[c], sin_e[c], std::cos(a), std::sin(a));
         DecodedPoint& dp = out.points[out.count++];
         dp.point.x_m = static_cast<float>(distance * dir[0]);
         dp.point.y_m = static_cast<float>(distance * dir[1]);
