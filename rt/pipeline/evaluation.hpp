@@ -89,8 +89,10 @@ struct CurveBin {
   ErrorStats centre_m;  ///< XY distances; bias = mean distance
   /// The same distances after each tree's mean XY offset (over its rows) is taken out: how well
   /// the stem's course is traced, apart from where the map put the tree. Trees with fewer than
-  /// 3 rows are left out. Over all rows centre_m.rmse^2 = centre_shape_m.rmse^2 + the row-weighted
-  /// mean squared offset; per height bin no such identity holds (the offset is the whole tree's).
+  /// 3 rows are left out. Over the rows of the trees kept, the centre RMSE^2 =
+  /// centre_shape_m.rmse^2
+  /// + their row-weighted mean squared offset (centre_m also counts the rows of the trees left
+  /// out); per height bin no such identity holds (the offset is the whole tree's).
   ErrorStats centre_shape_m;
 };
 
