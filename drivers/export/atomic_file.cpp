@@ -46,39 +46,67 @@ std::string temporary_path_for(const std::string& path) {
 }
 
 Status write_file_atomically(const std::string& path, std::span<const std::byte> bytes) {
-  const std::string temporary = temporary_path_for(path);
-  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return errno_error("open", temporary);
+  AtomicFileWriter writer;
+  if (auto s = writer.open(path); !s) return s;
+  if (auto s = writer.write(bytes); !s) return s;
+  return writer.commit();
+}
+
+AtomicFileWriter::~AtomicFileWriter() { abandon(); }
+
+void AtomicFileWriter::abandon() {
+  if (fd_ < 0) return;
+  ::close(fd_);
+  fd_ = -1;
+  ::unlink(temporary_.c_str());
+}
+
+Status AtomicFileWriter::open(const std::string& path) {
+  abandon();
+  path_ = path;
+  temporary_ = temporary_path_for(path);
+  fd_ = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) return errno_error("open", temporary_);
+  return {};
+}
+
+Status AtomicFileWriter::write(std::span<const std::byte> bytes) {
+  if (fd_ < 0) return fail(ErrorCode::kIo, path_ + ": write to a file that is not open");
   std::size_t done = 0;
   while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       if (n == 0) errno = ENOSPC;
-      Status s = errno_error("write (disk full?)", temporary);
-      ::close(fd);
-      ::unlink(temporary.c_str());
+      Status s = errno_error("write (disk full?)", temporary_);
+      abandon();
       return s;
     }
     done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0) {
-    Status s = errno_error("fsync", temporary);
-    ::close(fd);
-    ::unlink(temporary.c_str());
+  return {};
+}
+
+Status AtomicFileWriter::commit() {
+  if (fd_ < 0) return fail(ErrorCode::kIo, path_ + ": commit of a file that is not open");
+  if (::fsync(fd_) != 0) {
+    Status s = errno_error("fsync", temporary_);
+    abandon();
     return s;
   }
+  const int fd = fd_;
+  fd_ = -1;
   if (::close(fd) != 0) {
-    Status s = errno_error("close", temporary);
-    ::unlink(temporary.c_str());
+    Status s = errno_error("close", temporary_);
+    ::unlink(temporary_.c_str());
     return s;
   }
-  if (::rename(temporary.c_str(), path.c_str()) != 0) {
-    Status s = errno_error("rename", path);
-    ::unlink(temporary.c_str());
+  if (::rename(temporary_.c_str(), path_.c_str()) != 0) {
+    Status s = errno_error("rename", path_);
+    ::unlink(temporary_.c_str());
     return s;
   }
-  return fsync_path(directory_of(path), O_RDONLY | O_DIRECTORY);
+  return fsync_path(directory_of(path_), O_RDONLY | O_DIRECTORY);
 }
 
 Status write_file_atomically(const std::string& path, std::string_view text) {

@@ -25,4 +25,25 @@ Status write_file_atomically(const std::string& path, std::string_view text);
 /// fsync(directory). Removes `temporary` on failure.
 Status commit_temporary(const std::string& temporary, const std::string& path);
 
+/// write_file_atomically in pieces, for a file too large to hold in memory: open(), any number
+/// of write(), then commit(). A failed write or commit removes the temporary and leaves `path`
+/// as it was; so does destroying a writer that was never committed.
+class AtomicFileWriter {
+ public:
+  AtomicFileWriter() = default;
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+  ~AtomicFileWriter();
+
+  Status open(const std::string& path);
+  Status write(std::span<const std::byte> bytes);
+  Status commit();
+
+ private:
+  void abandon();
+  std::string path_;
+  std::string temporary_;
+  int fd_ = -1;
+};
+
 }  // namespace sylva::exports

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <sstream>
+#include <vector>
 
 #include "drivers/export/atomic_file.hpp"
 #include "drivers/io/las.hpp"
@@ -163,13 +164,26 @@ Status write_trees_las(const std::string& path, const Marteloscope& m) {
                 path + ": " + std::to_string(m.points.size()) + " points but " +
                     std::to_string(m.point_tree_ids.size()) + " tree ids");
   }
-  io::CloudData cloud;
-  cloud.offset_m = m.origin_m;
-  cloud.points = m.points;
-  cloud.format = "sylva trees";
-  auto bytes = io::encode_las(cloud, std::span<const std::uint32_t>(m.point_tree_ids), path);
-  if (!bytes) return std::move(bytes).error();
-  return write_file_atomically(path, *bytes);
+  // Streamed: the header (a first pass checks every coordinate), then the records in chunks
+  // through one reused buffer. Encoding the whole file in memory held the copy of the points,
+  // their int32 steps and the file's bytes at once: 1.7 GB more at the end of a deciduous
+  // mission (31 M points, a 0.9 GB file), twice what the mission itself needs.
+  io::LasPointsView view;
+  view.offset_m = m.origin_m;
+  view.points = m.points;
+  view.tree_ids = std::span<const std::uint32_t>(m.point_tree_ids);
+  std::vector<std::byte> buffer;
+  buffer.reserve(kLasChunkPoints * io::las_record_length(view));
+  if (auto s = io::encode_las_header(view, path, buffer); !s) return s;
+  AtomicFileWriter file;
+  if (auto s = file.open(path); !s) return s;
+  for (std::size_t begin = 0;; begin += kLasChunkPoints) {
+    io::encode_las_records(view, begin, begin + kLasChunkPoints, buffer);
+    if (auto s = file.write(buffer); !s) return s;
+    buffer.clear();
+    if (begin + kLasChunkPoints >= m.points.size()) break;
+  }
+  return file.commit();
 }
 
 }  // namespace sylva::exports

@@ -3,6 +3,7 @@
 // (atomic_file.hpp). Formats: docs/FORMATS.md; choices: docs/EXPORTS.md.
 #pragma once
 
+#include <cstddef>
 #include <span>
 #include <string>
 
@@ -34,7 +35,10 @@ Status write_mesh_ply(const std::string& path, std::span<const MeshPart> parts,
 MeshPart terrain_mesh(const TerrainRaster& terrain);
 
 /// trees.las: LAS 1.4 point format 6 of the segmented tree points with the uint32 extra-bytes
-/// field `tree_id` (LASF_Spec record 4); offset = origin_m, scale 1 mm.
+/// field `tree_id` (LASF_Spec record 4); offset = origin_m, scale 1 mm. Streamed to the file in
+/// chunks of kLasChunkPoints records (the bytes io::encode_las would give), so its memory does
+/// not grow with the cloud.
 Status write_trees_las(const std::string& path, const Marteloscope& m);
+inline constexpr std::size_t kLasChunkPoints = 65'536;  ///< 2.2 MB of records per write
 
 }  // namespace sylva::exports

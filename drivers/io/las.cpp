@@ -357,40 +357,48 @@ Result<CloudData> read_las(const std::string& path) {
   return parse_las(*bytes, path);
 }
 
-Result<std::vector<std::byte>> encode_las(const CloudData& cloud,
-                                          std::optional<std::span<const std::uint32_t>> tree_ids,
-                                          const std::string& target_name) {
-  const std::size_t n = cloud.points.size();
-  if (tree_ids && tree_ids->size() != n) {
-    return fail(ErrorCode::kInvalidArgument, target_name + ": " + std::to_string(tree_ids->size()) +
+namespace {
+
+constexpr double kLasScale = 0.001;  // 1 mm, the resolution of the readers' float offsets anyway
+
+// The int32 steps of a relative coordinate; false when LAS cannot store it.
+bool las_steps(float rel, std::int32_t& steps_out) {
+  const double steps = std::round(static_cast<double>(rel) / kLasScale);
+  if (!std::isfinite(steps) || std::abs(steps) > 2147483647.0) return false;
+  steps_out = static_cast<std::int32_t>(steps);
+  return true;
+}
+
+}  // namespace
+
+Status encode_las_header(const LasPointsView& view, const std::string& target_name,
+                         std::vector<std::byte>& out) {
+  const std::size_t n = view.points.size();
+  if (view.tree_ids && view.tree_ids->size() != n) {
+    return fail(ErrorCode::kInvalidArgument, target_name + ": " +
+                                                 std::to_string(view.tree_ids->size()) +
                                                  " tree ids for " + std::to_string(n) + " points");
   }
-  constexpr double kScale = 0.001;  // 1 mm, the resolution of the readers' float offsets anyway
-  const double offset[3] = {cloud.offset_m.x_m, cloud.offset_m.y_m, cloud.offset_m.z_m};
+  const double offset[3] = {view.offset_m.x_m, view.offset_m.y_m, view.offset_m.z_m};
   double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
-  std::vector<std::int32_t> raw(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
-    const float rel[3] = {cloud.points[i].x_m, cloud.points[i].y_m, cloud.points[i].z_m};
+    const float rel[3] = {view.points[i].x_m, view.points[i].y_m, view.points[i].z_m};
     for (int a = 0; a < 3; ++a) {
-      const double steps = std::round(static_cast<double>(rel[a]) / kScale);
-      if (!std::isfinite(steps) || std::abs(steps) > 2147483647.0) {
+      std::int32_t steps = 0;
+      if (!las_steps(rel[a], steps)) {
         return fail(ErrorCode::kInvalidArgument,
                     target_name + ": point " + std::to_string(i) +
                         " has a non-finite or out-of-range coordinate, which LAS cannot store");
       }
-      raw[3 * i + static_cast<std::size_t>(a)] = static_cast<std::int32_t>(steps);
-      const double v = steps * kScale + offset[a];
+      const double v = static_cast<double>(steps) * kLasScale + offset[a];
       if (i == 0 || v < lo[a]) lo[a] = v;
       if (i == 0 || v > hi[a]) hi[a] = v;
     }
   }
-  const bool with_ids = tree_ids.has_value();
+  const bool with_ids = view.tree_ids.has_value();
   const std::uint32_t vlr_bytes =
       with_ids ? static_cast<std::uint32_t>(kVlrHeaderSize + kExtraBytesDescriptorSize) : 0;
   const std::uint16_t record_length = static_cast<std::uint16_t>(30 + (with_ids ? 4 : 0));
-
-  std::vector<std::byte> out;
-  out.reserve(kHeaderSize14 + vlr_bytes + n * record_length);
   // Public header, LAS 1.4.
   store_fixed_string(out, "LASF", 4);
   store_le<std::uint16_t>(out, 0);  // file source id
@@ -410,7 +418,7 @@ Result<std::vector<std::byte>> encode_las(const CloudData& cloud,
   store_le<std::uint16_t>(out, record_length);
   store_le<std::uint32_t>(out, 0);  // legacy count: must be 0 for formats 6-10
   for (int i = 0; i < 5; ++i) store_le<std::uint32_t>(out, 0);
-  for (int a = 0; a < 3; ++a) store_le<double>(out, kScale);
+  for (int a = 0; a < 3; ++a) store_le<double>(out, kLasScale);
   for (int a = 0; a < 3; ++a) store_le<double>(out, offset[a]);
   for (int a = 0; a < 3; ++a) {
     store_le<double>(out, hi[a]);
@@ -446,22 +454,48 @@ Result<std::vector<std::byte>> encode_las(const CloudData& cloud,
     store_fixed_string(out, "", 16);  // deprecated
     store_fixed_string(out, "tree id (0: none)", 32);
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int a = 0; a < 3; ++a)
-      store_le<std::int32_t>(out, raw[3 * i + static_cast<std::size_t>(a)]);
-    float intensity = cloud.intensity.size() == n ? cloud.intensity[i] : 0.0f;
+  return ok_status();
+}
+
+void encode_las_records(const LasPointsView& view, std::size_t begin, std::size_t end,
+                        std::vector<std::byte>& out) {
+  const std::size_t n = view.points.size();
+  end = std::min(end, n);
+  const bool with_ids = view.tree_ids.has_value();
+  for (std::size_t i = begin; i < end; ++i) {
+    const float rel[3] = {view.points[i].x_m, view.points[i].y_m, view.points[i].z_m};
+    for (int a = 0; a < 3; ++a) {
+      std::int32_t steps = 0;
+      (void)las_steps(rel[a], steps);  // checked by encode_las_header
+      store_le<std::int32_t>(out, steps);
+    }
+    float intensity = view.intensity.size() == n ? view.intensity[i] : 0.0f;
     if (!std::isfinite(intensity)) intensity = 0.0f;
     store_le<std::uint16_t>(out, static_cast<std::uint16_t>(std::clamp(
                                      std::round(static_cast<double>(intensity)), 0.0, 65535.0)));
     store_le<std::uint8_t>(out, 0x11);  // return 1 of 1
     store_le<std::uint8_t>(out, 0);     // classification flags, scanner channel, direction, edge
-    store_le<std::uint8_t>(out, cloud.classification.size() == n ? cloud.classification[i] : 0);
+    store_le<std::uint8_t>(out, view.classification.size() == n ? view.classification[i] : 0);
     store_le<std::uint8_t>(out, 0);   // user data
     store_le<std::int16_t>(out, 0);   // scan angle
     store_le<std::uint16_t>(out, 0);  // point source id
-    store_le<double>(out, cloud.gps_time_s.size() == n ? cloud.gps_time_s[i] : 0.0);
-    if (with_ids) store_le<std::uint32_t>(out, (*tree_ids)[i]);
+    store_le<double>(out, view.gps_time_s.size() == n ? view.gps_time_s[i] : 0.0);
+    if (with_ids) store_le<std::uint32_t>(out, (*view.tree_ids)[i]);
   }
+}
+
+std::size_t las_record_length(const LasPointsView& view) { return 30 + (view.tree_ids ? 4 : 0); }
+
+Result<std::vector<std::byte>> encode_las(const CloudData& cloud,
+                                          std::optional<std::span<const std::uint32_t>> tree_ids,
+                                          const std::string& target_name) {
+  const LasPointsView view{cloud.offset_m,       cloud.points,     cloud.intensity,
+                           cloud.classification, cloud.gps_time_s, tree_ids};
+  std::vector<std::byte> out;
+  out.reserve(kHeaderSize14 + kVlrHeaderSize + kExtraBytesDescriptorSize +
+              cloud.points.size() * las_record_length(view));
+  if (auto s = encode_las_header(view, target_name, out); !s) return std::move(s).error();
+  encode_las_records(view, 0, cloud.points.size(), out);
   return out;
 }
 

@@ -61,6 +61,28 @@ Result<CloudData> read_las(const std::string& path);
 Status write_las(const std::string& path, const CloudData& cloud,
                  std::optional<std::span<const std::uint32_t>> tree_ids = std::nullopt);
 
+/// The points of a LAS file to write, as views of the caller's arrays (nothing is copied):
+/// coordinates relative to offset_m; each optional field is empty or holds one entry per point.
+struct LasPointsView {
+  Point3d offset_m{};
+  std::span<const Point3f> points;
+  std::span<const float> intensity;
+  std::span<const std::uint8_t> classification;
+  std::span<const double> gps_time_s;
+  std::optional<std::span<const std::uint32_t>> tree_ids;
+};
+
+/// For streaming a large cloud: encode_las_header() checks every coordinate (the bounds go in the
+/// header) and appends the header and VLR to `out`; encode_las_records() then appends the records
+/// of points [begin, end). Header plus all records, in any number of pieces, are encode_las's
+/// bytes. The header fails (appending nothing) as write_las does.
+Status encode_las_header(const LasPointsView& view, const std::string& target_name,
+                         std::vector<std::byte>& out);
+void encode_las_records(const LasPointsView& view, std::size_t begin, std::size_t end,
+                        std::vector<std::byte>& out);
+/// The bytes of one point record of `view` (30, or 34 with tree ids).
+std::size_t las_record_length(const LasPointsView& view);
+
 /// Serialises as write_las does, into memory.
 Result<std::vector<std::byte>> encode_las(const CloudData& cloud,
                                           std::optional<std::span<const std::uint32_t>> tree_ids,

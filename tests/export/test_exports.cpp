@@ -9,13 +9,16 @@
 #include <array>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
 #include "drivers/export/atomic_file.hpp"
 #include "drivers/export/exporters.hpp"
 #include "drivers/export/gdal_export.hpp"
+#include "drivers/io/las.hpp"
 #include "tests/export/export_fixture.hpp"
 
 namespace sylva::exports {
@@ -199,6 +202,45 @@ TEST(TreesLas, IndependentReaderGetsPointsAndTreeIds) {
     EXPECT_NEAR(l.xyz[i][1], m.points[i].y_m + 5800000.0, 0.0011);
     EXPECT_NEAR(l.xyz[i][2], m.points[i].z_m + 300.0, 0.0011);
   }
+}
+
+TEST(TreesLas, StreamedInChunksGivesTheInMemoryEncodersBytes) {
+  // More than two chunks and a partial last one: the streamed file must be encode_las's bytes.
+  const ScratchDir scratch("las-chunks");
+  Marteloscope m = sample_marteloscope("local", {650000.0, 5800000.0, 300.0});
+  const std::size_t n = 2 * kLasChunkPoints + 1234;
+  m.points.resize(n);
+  m.point_tree_ids.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    m.points[i] = {static_cast<float>(i % 997) * 0.01f, static_cast<float>(i % 991) * -0.02f,
+                   static_cast<float>(i % 13) * 0.5f};
+    m.point_tree_ids[i] = static_cast<std::uint32_t>(1 + i % 40);
+  }
+  const std::string path = scratch.path() + "/trees.las";
+  ASSERT_TRUE(write_trees_las(path, m));
+  io::CloudData cloud;
+  cloud.offset_m = m.origin_m;
+  cloud.points = m.points;
+  auto expected = io::encode_las(cloud, std::span<const std::uint32_t>(m.point_tree_ids), path);
+  ASSERT_TRUE(expected);
+  const std::string written = slurp(path);
+  ASSERT_EQ(written.size(), expected->size());
+  EXPECT_EQ(std::memcmp(written.data(), expected->data(), written.size()), 0);
+  EXPECT_EQ(read_mini_las(written).count, n);
+}
+
+TEST(TreesLas, AnUnstorablePointLeavesTheOldFileAndNoTemporary) {
+  const ScratchDir scratch("las-bad");
+  const std::string path = scratch.path() + "/trees.las";
+  Marteloscope m = sample_marteloscope("local", {0.0, 0.0, 0.0});
+  ASSERT_TRUE(write_trees_las(path, m));
+  const std::string before = slurp(path);
+  m.points[m.points.size() / 2].y_m = std::numeric_limits<float>::quiet_NaN();
+  const Status s = write_trees_las(path, m);
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("trees.las: point"), std::string::npos) << s.error().message;
+  EXPECT_EQ(slurp(path), before);
+  EXPECT_FALSE(std::filesystem::exists(temporary_path_for(path)));
 }
 
 struct GdalDataset {
