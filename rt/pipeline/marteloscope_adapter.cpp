@@ -169,11 +169,19 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
 
   TreeManager& tm = *state.trees;
   std::uint32_t max_cluster_points = 0;
+  std::size_t alive_points = 0;
   for (const TreeRecord& t : tm.trees()) {
     if (!t.alive) continue;
     tm.for_each_cluster(t.id, [&](std::uint32_t, StampNs, std::uint32_t count) {
       max_cluster_points = std::max(max_cluster_points, count);
+      alive_points += count;
     });
+  }
+  if (options.clouds) {
+    // At most every alive tree's points: reserved once, the cloud does not pass through the
+    // doubling growth that held up to 1.5 times its final size (31 M points: 0.5 GB) in copies.
+    m.points.reserve(alive_points);
+    m.point_tree_ids.reserve(alive_points);
   }
   FixedVector<Point3d> scratch(std::max<std::uint32_t>(max_cluster_points, 1));
   ConvexHull3 hull3(kMaxHullPoints);
