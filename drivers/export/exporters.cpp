@@ -173,7 +173,7 @@ Status write_trees_las(const std::string& path, const Marteloscope& m) {
   view.points = m.points;
   view.tree_ids = std::span<const std::uint32_t>(m.point_tree_ids);
   std::vector<std::byte> buffer;
-  buffer.reserve(kLasChunkPoints * io::las_record_length(view));
+  buffer.reserve(io::kLasMaxHeaderBytes + kLasChunkPoints * io::las_record_length(view));
   if (auto s = io::encode_las_header(view, path, buffer); !s) return s;
   AtomicFileWriter file;
   if (auto s = file.open(path); !s) return s;

@@ -17,6 +17,7 @@ constexpr std::size_t kHeaderSize14 = 375;  // + EVLRs, 64-bit counts
 constexpr std::size_t kVlrHeaderSize = 54;
 constexpr std::size_t kEvlrHeaderSize = 60;
 constexpr std::size_t kExtraBytesDescriptorSize = 192;
+static_assert(kLasMaxHeaderBytes == kHeaderSize14 + kVlrHeaderSize + kExtraBytesDescriptorSize);
 
 std::string field_error(const std::string& source, const std::string& field,
                         const std::string& what) {
@@ -361,11 +362,13 @@ namespace {
 
 constexpr double kLasScale = 0.001;  // 1 mm, the resolution of the readers' float offsets anyway
 
-// The int32 steps of a relative coordinate; false when LAS cannot store it.
-bool las_steps(float rel, std::int32_t& steps_out) {
+// The int32 steps of a relative coordinate (and the rounded double they come from, whose sign
+// of zero the header's bounds keep); false when LAS cannot store it.
+bool las_steps(float rel, std::int32_t& steps_out, double* rounded = nullptr) {
   const double steps = std::round(static_cast<double>(rel) / kLasScale);
   if (!std::isfinite(steps) || std::abs(steps) > 2147483647.0) return false;
   steps_out = static_cast<std::int32_t>(steps);
+  if (rounded != nullptr) *rounded = steps;
   return true;
 }
 
@@ -385,12 +388,13 @@ Status encode_las_header(const LasPointsView& view, const std::string& target_na
     const float rel[3] = {view.points[i].x_m, view.points[i].y_m, view.points[i].z_m};
     for (int a = 0; a < 3; ++a) {
       std::int32_t steps = 0;
-      if (!las_steps(rel[a], steps)) {
+      double rounded = 0.0;
+      if (!las_steps(rel[a], steps, &rounded)) {
         return fail(ErrorCode::kInvalidArgument,
                     target_name + ": point " + std::to_string(i) +
                         " has a non-finite or out-of-range coordinate, which LAS cannot store");
       }
-      const double v = static_cast<double>(steps) * kLasScale + offset[a];
+      const double v = rounded * kLasScale + offset[a];
       if (i == 0 || v < lo[a]) lo[a] = v;
       if (i == 0 || v > hi[a]) hi[a] = v;
     }
@@ -492,8 +496,7 @@ Result<std::vector<std::byte>> encode_las(const CloudData& cloud,
   const LasPointsView view{cloud.offset_m,       cloud.points,     cloud.intensity,
                            cloud.classification, cloud.gps_time_s, tree_ids};
   std::vector<std::byte> out;
-  out.reserve(kHeaderSize14 + kVlrHeaderSize + kExtraBytesDescriptorSize +
-              cloud.points.size() * las_record_length(view));
+  out.reserve(kLasMaxHeaderBytes + cloud.points.size() * las_record_length(view));
   if (auto s = encode_las_header(view, target_name, out); !s) return std::move(s).error();
   encode_las_records(view, 0, cloud.points.size(), out);
   return out;

@@ -75,11 +75,15 @@ struct LasPointsView {
 /// For streaming a large cloud: encode_las_header() checks every coordinate (the bounds go in the
 /// header) and appends the header and VLR to `out`; encode_las_records() then appends the records
 /// of points [begin, end). Header plus all records, in any number of pieces, are encode_las's
-/// bytes. The header fails (appending nothing) as write_las does.
+/// bytes. The header fails (appending nothing) as write_las does. encode_las_records() trusts
+/// that check: call it only for a view whose header succeeded (it would store a coordinate LAS
+/// cannot hold as 0), with begin <= end.
 Status encode_las_header(const LasPointsView& view, const std::string& target_name,
                          std::vector<std::byte>& out);
 void encode_las_records(const LasPointsView& view, std::size_t begin, std::size_t end,
                         std::vector<std::byte>& out);
+/// The most bytes encode_las_header() appends (the 1.4 header and the tree-id VLR).
+inline constexpr std::size_t kLasMaxHeaderBytes = 375 + 54 + 192;
 /// The bytes of one point record of `view` (30, or 34 with tree ids).
 std::size_t las_record_length(const LasPointsView& view);
 

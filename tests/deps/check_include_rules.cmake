@@ -12,7 +12,8 @@
 #   rt/pipeline/, rt/app/    anything
 #   Embree is included by drivers/embree/ray_scene.cpp alone; libgpiod by drivers/gpio/gpiod_chip.cpp
 #   alone; nanoflann by core/algo/kdtree.hpp alone; GDAL by drivers/export/gdal_export.cpp alone;
-#   SQLite by drivers/store/tree_store.cpp alone; cpp-httplib by drivers/http/live_server.cpp alone.
+#   SQLite by drivers/store/tree_store.cpp alone; cpp-httplib by drivers/http/live_server.cpp alone;
+#   libdeflate by drivers/io/crc32.cpp alone.
 if(NOT ROOT)
   message(FATAL_ERROR "usage: cmake -DROOT=<dir> -P check_include_rules.cmake")
 endif()
@@ -100,6 +101,9 @@ foreach(rel IN LISTS sources)
       endif()
       if(header STREQUAL "httplib.h" AND NOT rel STREQUAL "drivers/http/live_server.cpp")
         list(APPEND violations "${where}: only drivers/http/live_server.cpp includes cpp-httplib")
+      endif()
+      if(header STREQUAL "libdeflate.h" AND NOT rel STREQUAL "drivers/io/crc32.cpp")
+        list(APPEND violations "${where}: only drivers/io/crc32.cpp includes libdeflate")
       endif()
       if(header MATCHES "^nanoflann" AND NOT rel STREQUAL "core/algo/kdtree.hpp")
         list(APPEND violations "${where}: only core/algo/kdtree.hpp includes nanoflann")

@@ -72,6 +72,38 @@ TEST(AtomicFile, ReplacesWholeAndLeavesNoTemporary) {
   EXPECT_NE(bad.error().message.find("no/such/dir"), std::string::npos);
 }
 
+TEST(AtomicFile, AWriterNeverCommittedLeavesTheOldFileAndNoTemporary) {
+  const ScratchDir scratch("atomic-writer");
+  const std::string path = scratch.path() + "/a.bin";
+  ASSERT_TRUE(write_file_atomically(path, std::string_view("old")));
+  {
+    AtomicFileWriter writer;
+    ASSERT_TRUE(writer.open(path));
+    ASSERT_TRUE(writer.write(std::as_bytes(std::span("partial", 7))));
+    EXPECT_TRUE(std::filesystem::exists(temporary_path_for(path)));
+  }  // destroyed without commit()
+  EXPECT_EQ(slurp(path), "old");
+  EXPECT_FALSE(std::filesystem::exists(temporary_path_for(path)));
+  AtomicFileWriter closed;
+  EXPECT_FALSE(closed.write(std::as_bytes(std::span("x", 1))));  // never opened
+  EXPECT_FALSE(closed.commit());
+}
+
+TEST(AtomicFile, AFailedRenameSaysSoAndLeavesNoTemporary) {
+  // The target is a non-empty directory: rename() over it fails after every byte was written.
+  const ScratchDir scratch("atomic-rename");
+  const std::string path = scratch.path() + "/taken";
+  std::filesystem::create_directories(path + "/inside");
+  AtomicFileWriter writer;
+  ASSERT_TRUE(writer.open(path));
+  ASSERT_TRUE(writer.write(std::as_bytes(std::span("data", 4))));
+  const Status s = writer.commit();
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("rename"), std::string::npos) << s.error().message;
+  EXPECT_TRUE(std::filesystem::is_directory(path + "/inside"));
+  EXPECT_FALSE(std::filesystem::exists(temporary_path_for(path)));
+}
+
 TEST(TreesCsv, HasEveryTreeSpeciesAndPlotCoordinates) {
   const ScratchDir scratch("csv");
   const std::string& dir = scratch.path();
@@ -204,11 +236,14 @@ TEST(TreesLas, IndependentReaderGetsPointsAndTreeIds) {
   }
 }
 
-TEST(TreesLas, StreamedInChunksGivesTheInMemoryEncodersBytes) {
-  // More than two chunks and a partial last one: the streamed file must be encode_las's bytes.
+class TreesLasChunks : public ::testing::TestWithParam<std::size_t> {};
+
+TEST_P(TreesLasChunks, StreamedInChunksGivesTheInMemoryEncodersBytes) {
+  // No points, exactly two chunks, and more than two with a partial last one: the streamed file
+  // must be encode_las's bytes.
   const ScratchDir scratch("las-chunks");
   Marteloscope m = sample_marteloscope("local", {650000.0, 5800000.0, 300.0});
-  const std::size_t n = 2 * kLasChunkPoints + 1234;
+  const std::size_t n = GetParam();
   m.points.resize(n);
   m.point_tree_ids.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -228,6 +263,9 @@ TEST(TreesLas, StreamedInChunksGivesTheInMemoryEncodersBytes) {
   EXPECT_EQ(std::memcmp(written.data(), expected->data(), written.size()), 0);
   EXPECT_EQ(read_mini_las(written).count, n);
 }
+INSTANTIATE_TEST_SUITE_P(Sizes, TreesLasChunks,
+                         ::testing::Values(std::size_t{0}, 2 * kLasChunkPoints,
+                                           2 * kLasChunkPoints + 1234));
 
 TEST(TreesLas, AnUnstorablePointLeavesTheOldFileAndNoTemporary) {
   const ScratchDir scratch("las-bad");
