@@ -3,7 +3,9 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <numbers>
 
 namespace sylva {
 
@@ -163,6 +165,40 @@ std::uint32_t count_near_circle(std::span<const Point2f> points, const Circle& c
     count += std::abs(d - circle.r_m) <= band_m ? 1u : 0u;
   }
   return count;
+}
+
+double widest_arc_deg(std::span<const Point2f> points, const Circle& circle) {
+  if (!(circle.r_m > 0.0) || !std::isfinite(circle.r_m)) return 0.0;
+  const double circumference = 2.0 * std::numbers::pi * circle.r_m;
+  const int sectors = std::clamp(static_cast<int>(circumference / kArcSectorLength_m),
+                                 kArcMinSectors, kArcMaxSectors);
+  const double band = std::max(kArcBandMin_m, kArcBandFraction * circle.r_m);
+  std::array<bool, kArcMaxSectors> hit{};
+  int hits = 0;
+  for (const Point2f& p : points) {
+    const double dx = p.x_m - circle.cx_m, dy = p.y_m - circle.cy_m;
+    if (!(std::abs(radial_distance(dx, dy) - circle.r_m) <= band)) continue;
+    double a = std::atan2(dy, dx) / (2.0 * std::numbers::pi);  // [-0.5, 0.5]
+    if (a < 0.0) a += 1.0;
+    const int s = std::min(sectors - 1, static_cast<int>(a * sectors));
+    if (!hit[static_cast<std::size_t>(s)]) {
+      hit[static_cast<std::size_t>(s)] = true;
+      ++hits;
+    }
+  }
+  if (hits == sectors) return 360.0;
+  // Runs around the wrap: start just after an empty sector.
+  int start = 0;
+  while (hit[static_cast<std::size_t>(start)]) ++start;
+  int best = 0, run = 0;
+  for (int k = 1; k <= sectors; ++k) {
+    if (hit[static_cast<std::size_t>((start + k) % sectors)]) {
+      best = std::max(best, ++run);
+    } else {
+      run = 0;
+    }
+  }
+  return 360.0 * best / sectors;
 }
 
 namespace {

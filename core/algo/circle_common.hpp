@@ -101,4 +101,18 @@ std::optional<Circle> refine_circle(std::span<const Point2f> points, const Circl
 std::uint32_t count_near_circle(std::span<const Point2f> points, const Circle& circle,
                                 double band_m);
 
+/// The widest unbroken arc of `circle` that its points trace, in degrees: the circle is cut into
+/// equal sectors about kArcSectorLength_m long (kArcMinSectors to kArcMaxSectors of them), a
+/// sector counts when a point within max(kArcBandMin_m, kArcBandFraction x radius) of the circle
+/// falls in it, and the longest run of counted sectors (around the wrap) is returned; 0 without
+/// such a point, 360 when every sector counts. A stem shows any viewpoint one unbroken arc of its
+/// surface; a circle through one or two thin objects (a sapling, twigs, two stems' edges) that
+/// happen to lie on it traces short runs with gaps between them.
+double widest_arc_deg(std::span<const Point2f> points, const Circle& circle);
+inline constexpr double kArcSectorLength_m = 0.025;
+inline constexpr int kArcMinSectors = 8;
+inline constexpr int kArcMaxSectors = 36;
+inline constexpr double kArcBandMin_m = 0.015;
+inline constexpr double kArcBandFraction = 0.25;
+
 }  // namespace sylva

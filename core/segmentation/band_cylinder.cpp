@@ -6,6 +6,8 @@
 #include <limits>
 #include <numbers>
 
+#include "core/algo/circle_common.hpp"
+
 namespace sylva {
 
 double distance_to_axis_m(const Point3f& p, const BandCylinder& c) {
@@ -101,6 +103,11 @@ CylinderFit BandCylinderFitter::fit(std::span<const Point3f> cluster, CircleFitt
         fitter.fit(slice_.span(), CircleWindow{}, config_.min_radius_m, config_.max_radius_m);
     if (!result.found) {
       out.reject = s == 0 ? CylinderReject::kNoBottomCircle : CylinderReject::kNoTopCircle;
+      return out;
+    }
+    if (config_.min_arc_deg > 0.0 &&
+        widest_arc_deg(slice_.span(), result.circle) < config_.min_arc_deg) {
+      out.reject = CylinderReject::kArc;
       return out;
     }
     circles[s] = result.circle;

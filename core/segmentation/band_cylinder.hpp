@@ -37,9 +37,10 @@ enum class CylinderReject : std::uint8_t {
   kTooFewPoints,    ///< a slice had fewer than 3 points, or the cluster is too short
   kNoBottomCircle,  ///< the fitter found no circle in the bottom slice
   kNoTopCircle,
-  kRadius,  ///< mean radius outside [min_radius_m, max_radius_m]
-  kTilt,    ///< axis more than max_tilt_deg from vertical
-  kFitness  ///< fitness below the threshold of the selected score
+  kRadius,   ///< mean radius outside [min_radius_m, max_radius_m]
+  kTilt,     ///< axis more than max_tilt_deg from vertical
+  kFitness,  ///< fitness below the threshold of the selected score
+  kArc       ///< a circle traced a narrower unbroken arc than segmentation.min_arc_deg
 };
 
 struct CylinderFit {

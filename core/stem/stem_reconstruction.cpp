@@ -10,6 +10,8 @@
 #include <optional>
 #include <string>
 
+#include "core/algo/circle_common.hpp"
+
 namespace sylva {
 
 namespace {
@@ -285,6 +287,9 @@ StemReconstructor::SliceFit StemReconstructor::fit_slice(const StemSliceFrame& f
     const CircleFitResult result = fitter.fit(points, window, min_radius_m_, max_radius_m_);
     if (!result.found) continue;
     if (!wide_enough(points, result.circle)) continue;
+    if (config_.min_arc_deg > 0.0 && widest_arc_deg(points, result.circle) < config_.min_arc_deg) {
+      continue;
+    }
     slice.found = true;
     slice.circle = result.circle;
     const double w = static_cast<double>(count);

@@ -371,6 +371,10 @@ const std::vector<Field>& schema() {
                      0.01, 5.0, "largest stem radius considered"));
     s.push_back(real("segmentation", "max_tilt_deg", SYLVA_AT(method.segmentation.max_tilt_deg),
                      0.0, 89.0, "largest axis tilt from vertical"));
+    s.push_back(real("segmentation", "min_arc_deg", SYLVA_AT(method.segmentation.min_arc_deg), 0.0,
+                     360.0,
+                     "each band-cylinder circle must trace an unbroken arc this wide through its "
+                     "slice's points (paper: 0, no such test)"));
     s.push_back(
         choice<FitnessScore>("segmentation", "fitness", SYLVA_AT(method.segmentation.fitness),
                              {{"paper_eq1", FitnessScore::kPaperEq1},
@@ -480,6 +484,10 @@ const std::vector<Field>& schema() {
                      SYLVA_AT(method.reconstruction.min_silhouette_fraction), 0.0, 1.0,
                      "a cluster's slice circle needs points across this share of its diameter "
                      "(paper: 0, no such test)"));
+    s.push_back(real("reconstruction", "min_arc_deg", SYLVA_AT(method.reconstruction.min_arc_deg),
+                     0.0, 360.0,
+                     "a cluster's slice circle must trace an unbroken arc this wide through its "
+                     "points (paper: 0, no such test)"));
     s.push_back(real("reconstruction", "max_lean_deg", SYLVA_AT(method.reconstruction.max_lean_deg),
                      0.0, 45.0,
                      "slice tracking follows the stem axis up to this lean (paper: 0, vertical "

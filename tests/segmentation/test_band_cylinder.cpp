@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "core/algo/circle_common.hpp"
 #include "core/base/alloc_guard.hpp"
 #include "core/segmentation/band_cylinder.hpp"
 
@@ -166,6 +167,73 @@ TEST(BandCylinder, RejectsTiltRadiusAndShortClusters) {
   CylinderFit fit;
   EXPECT_EQ(alloc_guard::count_allocations([&] { fit = fitter.fit(straight, circles); }), 0u);
   EXPECT_TRUE(fit.ok());
+}
+
+std::vector<Point2f> arc_points(double from_deg, double to_deg, int n, double r = kR) {
+  std::vector<Point2f> out;
+  for (int i = 0; i < n; ++i) {
+    const double a = (from_deg + (to_deg - from_deg) * i / (n - 1)) * std::numbers::pi / 180.0;
+    out.push_back(
+        {static_cast<float>(2.0 + r * std::cos(a)), static_cast<float>(3.0 + r * std::sin(a))});
+  }
+  return out;
+}
+
+TEST(WidestArc, MeasuresTheLongestUnbrokenRunOfTheCircle) {
+  const Circle c{2.0, 3.0, kR};  // 0.94 m round: 36 sectors of 10 degrees
+  EXPECT_EQ(widest_arc_deg(arc_points(0, 359, 400), c), 360.0);
+  EXPECT_NEAR(widest_arc_deg(arc_points(0, 180, 200), c), 180.0, 10.0);
+  // Across the wrap: 300 to 420 degrees is one run of 120.
+  EXPECT_NEAR(widest_arc_deg(arc_points(300, 420, 200), c), 120.0, 10.0);
+  // Two thin objects on opposite sides: two short runs, not one long one.
+  std::vector<Point2f> two = arc_points(40, 44, 30);
+  const std::vector<Point2f> other = arc_points(220, 224, 30);
+  two.insert(two.end(), other.begin(), other.end());
+  EXPECT_LE(widest_arc_deg(two, c), 20.0);
+  // Points off the circle (its centre, far outside) trace nothing; nor does no point at all.
+  EXPECT_EQ(widest_arc_deg(arc_points(0, 359, 100, 0.02), c), 0.0);
+  EXPECT_EQ(widest_arc_deg(arc_points(0, 359, 100, 0.5), c), 0.0);
+  EXPECT_EQ(widest_arc_deg({}, c), 0.0);
+  EXPECT_EQ(widest_arc_deg(arc_points(0, 180, 50), Circle{2.0, 3.0, 0.0}), 0.0);
+  // A thin circle gets fewer, longer sectors (about 2.5 cm each, at least 8).
+  const Circle thin{2.0, 3.0, 0.03};
+  EXPECT_NEAR(widest_arc_deg(arc_points(0, 180, 100, 0.03), thin), 180.0, 45.0);
+}
+
+TEST(BandCylinder, MinArcRejectsACircleThroughThinObjectsAndKeepsAHalfSeenStem) {
+  // Three saplings 1 cm thick on a circle of 0.12 m (at 0, 100 and 200 degrees): Eq. 1 scores
+  // such a "stem" without interior points at infinity. A real stem seen from one side only
+  // (half of its surface) must pass.
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Point3f> saplings;
+  for (double deg : {0.0, 100.0, 200.0}) {
+    const double a = deg * std::numbers::pi / 180.0;
+    for (int i = 0; i < 300; ++i) {
+      saplings.push_back({static_cast<float>(2.0 + 0.12 * std::cos(a) + 0.01 * (u(rng) - 0.5)),
+                          static_cast<float>(3.0 + 0.12 * std::sin(a) + 0.01 * (u(rng) - 0.5)),
+                          static_cast<float>(0.5 + u(rng))});
+    }
+  }
+  std::vector<Point3f> half;
+  std::normal_distribution<double> noise(0.0, 0.005);
+  for (int i = 0; i < 1500; ++i) {
+    const double z = 0.5 + u(rng), a = std::numbers::pi * u(rng), r = kR + noise(rng);
+    half.push_back({static_cast<float>(2.0 + r * std::cos(a)),
+                    static_cast<float>(3.0 + r * std::sin(a)), static_cast<float>(z)});
+  }
+  SegmentationConfig off;
+  SegmentationConfig on;
+  on.min_arc_deg = 90.0;
+  BullockFitter circles;
+  BandCylinderFitter without(off, 5000), with(on, 5000);
+  const CylinderFit loose = without.fit(saplings, circles);
+  ASSERT_TRUE(loose.ok()) << "reason " << static_cast<int>(loose.reject);
+  EXPECT_NEAR(loose.cylinder.radius_m, 0.12, 0.01);
+  EXPECT_EQ(with.fit(saplings, circles).reject, CylinderReject::kArc);
+  const CylinderFit seen = with.fit(half, circles);
+  EXPECT_TRUE(seen.ok()) << "reason " << static_cast<int>(seen.reject);
+  EXPECT_NEAR(seen.cylinder.radius_m, kR, 0.01);
 }
 
 }  // namespace
