@@ -78,11 +78,11 @@ struct SegmentationConfig {
       0.025;  ///< published code 0.05 (DBH >= 10 cm); we keep saplings out below 5 cm DBH
   double max_radius_m = 1.0;
   double max_tilt_deg = 20.0;
-  /// Not in the paper (0 = off, its behaviour): each of a band cylinder's two circles must trace
-  /// an unbroken arc at least this wide through the slice's points (widest_arc_deg,
-  /// core/algo/circle_common.hpp), so that a circle through two saplings or a sapling and a twig
-  /// is no stem.
-  double min_arc_deg = 0.0;
+  /// Not in the paper (0 = off, its behaviour; docs/SEGMENTATION.md "Arc support"): each of a
+  /// band cylinder's two circles must trace an unbroken arc at least this wide through the
+  /// slice's points (widest_arc_deg, core/algo/circle_common.hpp), so that a circle through two
+  /// saplings or a sapling and a twig is no stem.
+  double min_arc_deg = 90.0;
   FitnessScore fitness = FitnessScore::kPaperEq1;
   double min_fitness = 1.5;   ///< Eq. 1 ratio N(1.2 r)/N(0.5 r) must exceed this
   double nms_radius_m = 1.0;  ///< published code: NMS in a 1 m XY ball
@@ -165,7 +165,7 @@ struct ReconstructionConfig {
   double min_silhouette_fraction = 0.6;
   /// A cluster's circle in a slice stands only when it traces an unbroken arc at least this wide
   /// through the cluster's points there (widest_arc_deg). 0 = off (the paper has no such test).
-  double min_arc_deg = 0.0;
+  double min_arc_deg = 90.0;
   /// Slice tracking follows the stem's lean: each window is centred on the last circle moved
   /// along the axis of the circles below, and each slice's points are taken perpendicular to that
   /// axis. Slopes are clamped to this lean. 0 = off: windows around the last circle, horizontal

@@ -223,8 +223,9 @@ TEST(BandCylinder, MinArcRejectsACircleThroughThinObjectsAndKeepsAHalfSeenStem) 
                     static_cast<float>(3.0 + r * std::sin(a)), static_cast<float>(z)});
   }
   SegmentationConfig off;
-  SegmentationConfig on;
-  on.min_arc_deg = 90.0;
+  off.min_arc_deg = 0.0;
+  SegmentationConfig on;  // the default, 90
+  ASSERT_EQ(on.min_arc_deg, 90.0);
   BullockFitter circles;
   BandCylinderFitter without(off, 5000), with(on, 5000);
   const CylinderFit loose = without.fit(saplings, circles);

@@ -299,6 +299,7 @@ TEST(StemReconstruction, ACircleMuchWiderThanItsPointsIsNotTrusted) {
   FixedCircleFitter wide({3.06, -2.0, 0.075});
   ReconstructionConfig off;
   off.min_silhouette_fraction = 0.0;
+  off.min_arc_deg = 0.0;  // the arc test would reject it too
   StemReconstructor without_test(off, {}, capacity_for(blob.size()));
   const Status accepted = without_test.reconstruct(std::span(&cluster, 1), {nullptr, 0.5}, wide);
   ASSERT_TRUE(accepted.ok()) << accepted.error().describe();
