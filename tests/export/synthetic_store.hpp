@@ -25,9 +25,12 @@ inline store::ClusterRecord cylinder(const SyntheticTree& t, double offset_x_m, 
   c.axis_point_sensor = {static_cast<float>(t.x_m - offset_x_m), static_cast<float>(t.y_m), 1.3f};
   c.radius_m = static_cast<float>(t.radius_m);
   c.fitness = 0.9f;
-  for (int k = 0; k < 200; ++k) {   // stem: 0 .. 8 m every 4 cm
-    for (int a = 0; a < 24; ++a) {  // a full ring, rotated per payload
-      const double angle = 2.0 * std::numbers::pi * (a + 0.37 * payload) / 24.0;
+  for (int k = 0; k < 200; ++k) {  // stem: 0 .. 8 m every 4 cm
+    // A full ring every 5 degrees (1-1.7 cm apart on these stems, as dense as a payload's 1 cm
+    // voxels: the arc test, reconstruction.min_arc_deg, sees an unbroken ring), rotated per
+    // payload.
+    for (int a = 0; a < 72; ++a) {
+      const double angle = 2.0 * std::numbers::pi * (a + 0.37 * payload) / 72.0;
       c.points_sensor.push_back(
           {static_cast<float>(t.x_m - offset_x_m + t.radius_m * std::cos(angle)),
            static_cast<float>(t.y_m + t.radius_m * std::sin(angle)), static_cast<float>(0.04 * k)});

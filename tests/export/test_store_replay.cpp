@@ -94,7 +94,9 @@ TEST(StoreReplay, RebuildFromStoreFolderReadsTheAttributes) {
   EXPECT_EQ(mission.state().output_offset_m.x_m, 500000.0);
   std::size_t reconstructed = 0;
   for (const auto& r : mission.results()) reconstructed += r.reconstructed ? 1 : 0;
-  EXPECT_EQ(reconstructed, 3u);
+  // reconstruct_all: every tree of the database, the sapling too (its 72-point rings fit; it is
+  // still below the caliper limit and never exported).
+  EXPECT_EQ(reconstructed, 4u);
   const Status missing = ReplayedMission().rebuild_from("/proc/no/such/store", SylvaConfig{});
   EXPECT_FALSE(missing);
 }

@@ -31,10 +31,6 @@ TEST(LiveView, ReconstructedTreesAreTheExportsTreesWithTheirDbh) {
   const std::string& dir = scratch.path();
   const store::StoreContents contents = test::synthetic_store(dir + "/store");
   SylvaConfig config;
-  // The synthetic store's rings hold 24 points (one per 15 degrees), sparser than the arc test's
-  // sectors of about 2.5 cm: its stems would trace no unbroken arc. Off, as for sparse clouds.
-  config.method.segmentation.min_arc_deg = 0.0;
-  config.method.reconstruction.min_arc_deg = 0.0;
   ReplayedMission mission;
   ASSERT_TRUE(mission.rebuild(contents, config, /*reconstruct_all=*/true));
   const std::vector<LiveTree> trees = live_trees(mission.state(), config);
