@@ -166,6 +166,12 @@ struct ReconstructionConfig {
   /// A cluster's circle in a slice stands only when it traces an unbroken arc at least this wide
   /// through the cluster's points there (widest_arc_deg). 0 = off (the paper has no such test).
   double min_arc_deg = 90.0;
+  /// Not in the paper: before the slices are cut, each cluster moves in XY so that its axis
+  /// point (its payload's breast-height circle) lies on its tree's mean axis point. Payloads the
+  /// pose graph places decimetres apart then meet in the slice windows, which are cut on the raw
+  /// map positions (the paper aligns clusters on their circle centres per slice only, after the
+  /// window has kept or lost their points).
+  bool align_clusters_on_axis = true;
   /// Slice tracking follows the stem's lean: each window is centred on the last circle moved
   /// along the axis of the circles below, and each slice's points are taken perpendicular to that
   /// axis. Slopes are clamped to this lean. 0 = off: windows around the last circle, horizontal
@@ -186,7 +192,12 @@ struct TreeManagerConfig {
   /// a payload that sees a stem from one side at long range places its axis up to ~0.7 m off
   /// (0.5 m left such clusters as duplicate trees: precision 0.42 -> 0.54 on `mixed`, seed 1).
   double association_radius_m = 0.75;
-  double merge_distance_m = 0.5;     ///< two trees closer than this (or overlapping) merge
+  double merge_distance_m = 0.5;  ///< two trees closer than this (or overlapping) merge
+  /// Not in the paper: two reconstructed trees whose breast-height circles lie within
+  /// association_radius_m and whose DBH differ by at most this fraction of the larger, with no
+  /// payload that saw both, are one tree seen by payloads the pose graph places decimetres apart
+  /// (TreeManager::merge_coinciding_stems). 0 turns it off.
+  double stem_merge_dbh_tolerance_fraction = 0.2;
   double cluster_quantum_m = 0.001;  ///< clusters stored as int16 offsets of this step
   std::uint32_t max_trees = 20'000;
   std::uint32_t max_clusters = 200'000;

@@ -335,6 +335,50 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
   return changed;
 }
 
+bool TreeManager::share_payload(std::uint32_t a, std::uint32_t b) const {
+  const TreeRecord* ta = tree(a);
+  const TreeRecord* tb = tree(b);
+  if (ta == nullptr || tb == nullptr) return false;
+  for (std::uint32_t i = ta->first_cluster; i != kNoIndex; i = clusters_[i].next_in_tree) {
+    for (std::uint32_t j = tb->first_cluster; j != kNoIndex; j = clusters_[j].next_in_tree) {
+      if (clusters_[i].payload_index == clusters_[j].payload_index) return true;
+    }
+  }
+  return false;
+}
+
+std::uint32_t TreeManager::merge_coinciding_stems(std::span<const FittedStem> stems) {
+  if (!(config_.stem_merge_dbh_tolerance_fraction > 0.0)) return 0;
+  const double reach_m = config_.association_radius_m;
+  const std::size_t n = std::min(stems.size(), trees_.size());
+  std::uint32_t merged = 0;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (!stems[i].valid || !trees_[i].alive) continue;
+    for (std::uint32_t j = i + 1; j < n; ++j) {
+      const FittedStem& a = stems[i];
+      const FittedStem& b = stems[j];
+      if (!b.valid || !trees_[j].alive) continue;
+      if (std::hypot(a.x_m - b.x_m, a.y_m - b.y_m) > reach_m) continue;
+      if (std::abs(a.dbh_m - b.dbh_m) >
+          config_.stem_merge_dbh_tolerance_fraction * std::max(a.dbh_m, b.dbh_m)) {
+        continue;
+      }
+      if (share_payload(i, j)) continue;
+      for (StoredCluster& c : clusters_) {
+        if (c.tree_id == j) c.tree_id = i;
+      }
+      trees_[j].alive = false;
+      trees_[i].reconstructed = false;
+      rebuild_lists();
+      update_position(i);
+      ++stats_.merges;
+      ++stats_.stem_merges;
+      ++merged;
+    }
+  }
+  return merged;
+}
+
 Coverage TreeManager::coverage(std::uint32_t tree_id, const PoseGraphView& poses) {
   Coverage cov;
   const TreeRecord* t = tree(tree_id);
@@ -398,9 +442,17 @@ void TreeManager::mark_for_reconstruction(std::uint32_t tree_id) {
   if (tree_id < trees_.size()) trees_[tree_id].reconstructed = false;
 }
 
+Point3d TreeManager::cluster_alignment_shift(std::uint32_t cluster_index) const {
+  if (cluster_index >= clusters_.size()) return {};
+  const StoredCluster& c = clusters_[cluster_index];
+  if (c.tree_id >= trees_.size()) return {};
+  const Point3d& tree_xy = trees_[c.tree_id].position_map;
+  return {tree_xy.x_m - c.axis_map.x_m, tree_xy.y_m - c.axis_map.y_m, 0.0};
+}
+
 template <typename Push>
 bool TreeManager::map_cluster_points(std::uint32_t cluster_index, const PoseGraphView& poses,
-                                     Push&& push) const {
+                                     const Point3d& shift, Push&& push) const {
   if (cluster_index >= clusters_.size()) return false;
   const StoredCluster& c = clusters_[cluster_index];
   const auto pose = poses.pose_at(c.payload_stamp_ns);
@@ -412,23 +464,24 @@ bool TreeManager::map_cluster_points(std::uint32_t cluster_index, const PoseGrap
     const Point3f sensor{static_cast<float>(c.anchor_sensor.x_m + p.x * q),
                          static_cast<float>(c.anchor_sensor.y_m + p.y * q),
                          static_cast<float>(c.anchor_sensor.z_m + p.z * q)};
-    if (!push(transform(iso, sensor))) return false;
+    const Point3d m = transform(iso, sensor);
+    if (!push(Point3d{m.x_m + shift.x_m, m.y_m + shift.y_m, m.z_m + shift.z_m})) return false;
   }
   return true;
 }
 
 bool TreeManager::cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
-                                     FixedVector<Point3d>& out) const {
+                                     FixedVector<Point3d>& out, const Point3d& shift) const {
   out.clear();
-  return map_cluster_points(cluster_index, poses,
+  return map_cluster_points(cluster_index, poses, shift,
                             [&](const Point3d& m) { return out.try_push_back(m); });
 }
 
 bool TreeManager::append_cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
-                                            FixedVector<Point3f>& out) const {
+                                            FixedVector<Point3f>& out, const Point3d& shift) const {
   if (cluster_index >= clusters_.size()) return false;
   if (out.capacity() - out.size() < clusters_[cluster_index].point_count) return false;
-  return map_cluster_points(cluster_index, poses, [&](const Point3d& m) {
+  return map_cluster_points(cluster_index, poses, shift, [&](const Point3d& m) {
     return out.try_push_back(
         {static_cast<float>(m.x_m), static_cast<float>(m.y_m), static_cast<float>(m.z_m)});
   });

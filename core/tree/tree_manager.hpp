@@ -79,6 +79,14 @@ struct TreeManagerStats {
   std::uint64_t realignments = 0;
   std::uint64_t reassociations = 0;  ///< clusters moved to another tree by a realignment
   std::uint64_t merges = 0;
+  std::uint64_t stem_merges = 0;  ///< of those, by merge_coinciding_stems()
+};
+
+/// A tree's fitted stem at breast height (map frame), as merge_coinciding_stems() reads it.
+struct FittedStem {
+  bool valid = false;  ///< reconstructed, with a DBH
+  double x_m = 0.0, y_m = 0.0;
+  double dbh_m = 0.0;
 };
 
 class TreeManager {
@@ -107,6 +115,19 @@ class TreeManager {
     std::uint32_t tree_id = 0;
     Point3d shift_m{};  ///< map frame, added to the tree's result
   };
+  /// Merges trees whose fitted stems are one stem: breast-height centres within
+  /// association_radius_m, DBH within stem_merge_dbh_tolerance_fraction of the larger, and no
+  /// payload that gave clusters to both (one payload saw them apart in one consistent cloud, so
+  /// they are two stems however close the map puts them). `stems` is indexed by tree id (shorter
+  /// is fine; trees beyond it have none). The smaller id stays and needs reconstruction again;
+  /// the other dies. Returns the number of merges. A pair realign() cannot see: the mean of each
+  /// tree's cluster axes, placed by payloads whose poses disagree by decimetres, lies farther
+  /// apart than merge_distance_m while the fitted stems (each slice aligned on its clusters'
+  /// circles) land within centimetres. Allocates nothing.
+  std::uint32_t merge_coinciding_stems(std::span<const FittedStem> stems);
+  /// Whether one payload gave clusters to both trees.
+  [[nodiscard]] bool share_payload(std::uint32_t a, std::uint32_t b) const;
+
   /// The trees the last realign() moved rigidly (follow_rigid_moves), ascending id.
   [[nodiscard]] std::span<const RigidMove> rigid_moves() const { return rigid_moves_.span(); }
 
@@ -142,21 +163,26 @@ class TreeManager {
       fn(c, clusters_[c].payload_stamp_ns, clusters_[c].point_count);
     }
   }
+  /// The XY move that puts a stored cluster's axis point (breast height, from its payload's
+  /// segmentation) on its tree's position: the correction of its payload's placement relative
+  /// to the tree's other payloads, under the last realign(). Zero for an unknown index.
+  [[nodiscard]] Point3d cluster_alignment_shift(std::uint32_t cluster_index) const;
   /// A stored cluster's points in the map frame (dequantised and posed), written to `out`
   /// (resized to the cluster's point count; `out` must have the capacity). False without a pose.
+  /// `shift` (map frame) is added to every point (cluster_alignment_shift()).
   bool cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
-                          FixedVector<Point3d>& out) const;
+                          FixedVector<Point3d>& out, const Point3d& shift = {}) const;
   /// The same points rounded to float, appended to `out`; false (and `out` as it was) without a
   /// pose or when they do not fit in its capacity.
   bool append_cluster_points_map(std::uint32_t cluster_index, const PoseGraphView& poses,
-                                 FixedVector<Point3f>& out) const;
+                                 FixedVector<Point3f>& out, const Point3d& shift = {}) const;
 
  private:
   /// The one dequantise-and-pose loop of cluster_points_map and append_cluster_points_map:
-  /// push(map point) per point; false from push stops it.
+  /// push(map point + shift) per point; false from push stops it.
   template <typename Push>
   bool map_cluster_points(std::uint32_t cluster_index, const PoseGraphView& poses,
-                          Push&& push) const;
+                          const Point3d& shift, Push&& push) const;
   struct StoredCluster {
     StampNs payload_stamp_ns = 0;
     std::uint32_t payload_index = 0;

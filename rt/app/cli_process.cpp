@@ -61,10 +61,16 @@ void print_summary(const Mission& mission, double seconds) {
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
       alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, below_caliper,
       saplings);
+  const TreeManagerStats& tm = mission.trees().stats();
   std::printf(
-      "  tree database: %llu of %llu cluster points stored (tree_manager.max_cluster_points)\n",
+      "  tree database: %llu of %llu cluster points stored (tree_manager.max_cluster_points); "
+      "%llu realignments, %llu clusters re-associated, %llu merges (%llu of fitted stems that "
+      "coincide)\n",
       static_cast<unsigned long long>(mission.trees().stored_points()),
-      static_cast<unsigned long long>(mission.trees().point_capacity()));
+      static_cast<unsigned long long>(mission.trees().point_capacity()),
+      static_cast<unsigned long long>(tm.realignments),
+      static_cast<unsigned long long>(tm.reassociations),
+      static_cast<unsigned long long>(tm.merges), static_cast<unsigned long long>(tm.stem_merges));
   if (c.payloads_skipped_no_pose + c.payload_errors + c.clusters_rejected + c.voxel_dropped +
           c.voxels_thinned + c.band_points_thinned + c.clusters_left_out >
       0) {

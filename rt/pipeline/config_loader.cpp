@@ -488,6 +488,10 @@ const std::vector<Field>& schema() {
                      0.0, 360.0,
                      "a cluster's slice circle must trace an unbroken arc this wide through its "
                      "points (paper: 0, no such test)"));
+    s.push_back(boolean("reconstruction", "align_clusters_on_axis",
+                        SYLVA_AT(method.reconstruction.align_clusters_on_axis),
+                        "each cluster moves so its breast-height axis point lies on its tree's "
+                        "before the slices are cut (paper: false, per-slice alignment only)"));
     s.push_back(real("reconstruction", "max_lean_deg", SYLVA_AT(method.reconstruction.max_lean_deg),
                      0.0, 45.0,
                      "slice tracking follows the stem axis up to this lean (paper: 0, vertical "
@@ -505,6 +509,10 @@ const std::vector<Field>& schema() {
     s.push_back(real("tree_manager", "merge_distance_m",
                      SYLVA_AT(method.tree_manager.merge_distance_m), 0.0, 10.0,
                      "trees closer than this after realignment merge"));
+    s.push_back(real("tree_manager", "stem_merge_dbh_tolerance_fraction",
+                     SYLVA_AT(method.tree_manager.stem_merge_dbh_tolerance_fraction), 0.0, 1.0,
+                     "fitted stems within association_radius_m whose DBH differ by at most this "
+                     "fraction, never seen by one payload together, merge (0: off; paper: 0)"));
     s.push_back(real("tree_manager", "cluster_quantum_m",
                      SYLVA_AT(method.tree_manager.cluster_quantum_m), 0.0001, 0.01,
                      "quantisation step of stored cluster points"));

@@ -114,7 +114,7 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
   add("reconstruction: one tree's points per lane (" + std::to_string(lanes_.size()) +
           " x reconstruction.max_tree_points = " +
           std::to_string(m.reconstruction.max_tree_points) + ") and the stem curves",
-      lane_bytes + sylva::buffer_bytes_of(results_, ready_trees_, ready_ok_) +
+      lane_bytes + sylva::buffer_bytes_of(results_, ready_trees_, ready_ok_, fitted_stems_) +
           curves_.buffer_bytes());
   add("pose view (memory.max_pose_samples = " +
           std::to_string(config_.runtime.memory.max_pose_samples) + ")",
@@ -183,6 +183,7 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   degradation_ = {};
   ready_trees_.allocate(m.tree_manager.max_trees);
   ready_ok_.allocate(m.tree_manager.max_trees);
+  fitted_stems_.allocate(m.tree_manager.max_trees);
   curves_.configure(stem_capacity.max_slices, m.reconstruction.reserved_curve_trees,
                     m.tree_manager.max_trees);
   const std::size_t pose_samples = config.runtime.memory.max_pose_samples;
@@ -450,7 +451,10 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
                        &segmenter_.local_terrain(), last_scan_ns});
   }
   t0 = std::chrono::steady_clock::now();
-  if (!degradation_.defer_reconstructions) timing.reconstructions = reconstruct_ready(false);
+  if (!degradation_.defer_reconstructions) {
+    timing.reconstructions = reconstruct_ready(false);
+    (void)merge_coinciding_stems();
+  }
   timing.reconstruction_ms = elapsed_ms(t0);
   reconstruction_backlog_ = true;
   timings_.push_back(timing);
@@ -540,7 +544,10 @@ bool Mission::reconstruct_on_lane(std::uint32_t tree_id, ReconstructionLane& lan
       lane.left_out_tree = tree_id;
       return;
     }
-    if (!tree_manager_.append_cluster_points_map(cluster, poses_, lane.points)) return;
+    const Point3d shift = config_.method.reconstruction.align_clusters_on_axis
+                              ? tree_manager_.cluster_alignment_shift(cluster)
+                              : Point3d{};
+    if (!tree_manager_.append_cluster_points_map(cluster, poses_, lane.points, shift)) return;
     (void)lane.spans.try_push_back(
         std::span<const Point3f>(lane.points.data() + first, lane.points.size() - first));
   });
@@ -598,6 +605,33 @@ void Mission::finish() {
   // point fell just outside its tree's reach).
   if (options_.realign_on_pose_graph) realign();
   reconstruct_ready(options_.reconstruct_all_at_end);
+  // Stems that coincide once fitted, then their merged trees fitted again (a merged stem may
+  // meet another one; each round merges at least one pair).
+  for (int round = 0; round < kMaxFinalMergeRounds && merge_coinciding_stems() > 0; ++round) {
+    reconstruct_ready(options_.reconstruct_all_at_end);
+  }
+}
+
+std::uint32_t Mission::merge_coinciding_stems() {
+  const std::span<const TreeRecord> trees = tree_manager_.trees();
+  fitted_stems_.clear();
+  for (std::size_t id = 0; id < trees.size() && id < results_.size(); ++id) {
+    const TreeResult& r = results_[id];
+    FittedStem stem;
+    // Only a current fit: a tree marked for reconstruction holds a result of clusters since moved.
+    stem.valid = trees[id].alive && trees[id].reconstructed && r.reconstructed && r.traits.has_dbh;
+    stem.x_m = r.traits.x_m;
+    stem.y_m = r.traits.y_m;
+    stem.dbh_m = r.traits.dbh_m;
+    if (!fitted_stems_.try_push_back(stem)) break;  // capacity max_trees: cannot be full
+  }
+  const std::uint32_t merged = tree_manager_.merge_coinciding_stems(fitted_stems_.span());
+  if (merged == 0) return 0;
+  for (std::size_t id = 0; id < trees.size() && id < results_.size(); ++id) {
+    if (!trees[id].alive) results_[id].reconstructed = false;
+  }
+  reconstruction_backlog_ = true;
+  return merged;
 }
 
 Status Mission::resume(const store::StoreContents& contents, StampNs resume_after_ns) {

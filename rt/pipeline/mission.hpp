@@ -235,6 +235,9 @@ class Mission {
   void retry_held_payloads(bool final_attempt);
   std::uint32_t reconstruct_ready(bool all);
   bool reconstruct_tree(std::uint32_t tree_id);
+  /// Trees whose current fitted stems coincide merge (TreeManager::merge_coinciding_stems); the
+  /// kept one is reconstructed by the next pass. Returns the number of merges.
+  std::uint32_t merge_coinciding_stems();
   void realign();
   void warn(std::string message);
 
@@ -271,6 +274,8 @@ class Mission {
   std::vector<ReconstructionLane> lanes_;
   FixedVector<std::uint32_t> ready_trees_;  // a parallel pass's trees
   FixedVector<std::uint8_t> ready_ok_;
+  FixedVector<FittedStem> fitted_stems_;          // merge_coinciding_stems()'s view of the results
+  static constexpr int kMaxFinalMergeRounds = 4;  // finish(): merge, fit again, at most this often
   MissionDegradation degradation_{};
   // Poses: the SLAM keyframes of the latest update, extended by corrected odometry after them.
   std::vector<StampedPose> odometry_;

@@ -215,33 +215,54 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
   FixedVector<Point3d> scratch(1'000'000);
   results_.resize(trees_.trees().size());
   curves_.configure(stem_capacity.max_slices, trees_.trees().size(), trees_.trees().size());
-  for (const TreeRecord& t : trees_.trees()) {
-    if (!t.alive) continue;
-    if (!reconstruct_all && !trees_.needs_reconstruction(t.id, poses_)) continue;
-    std::vector<std::vector<Point3f>> clusters;
-    trees_.for_each_cluster(t.id, [&](std::uint32_t cluster, StampNs, std::uint32_t count) {
-      if (count > scratch.capacity()) return;
-      if (!trees_.cluster_points_map(cluster, poses_, scratch)) return;
-      std::vector<Point3f> points;
-      points.reserve(scratch.size());
-      for (const Point3d& p : scratch) {
-        points.push_back(
-            {static_cast<float>(p.x_m), static_cast<float>(p.y_m), static_cast<float>(p.z_m)});
+  const auto reconstruct_pending = [&] {
+    for (const TreeRecord& t : trees_.trees()) {
+      if (!t.alive || t.reconstructed) continue;
+      if (!reconstruct_all && !trees_.needs_reconstruction(t.id, poses_)) continue;
+      std::vector<std::vector<Point3f>> clusters;
+      trees_.for_each_cluster(t.id, [&](std::uint32_t cluster, StampNs, std::uint32_t count) {
+        if (count > scratch.capacity()) return;
+        const Point3d shift = m.reconstruction.align_clusters_on_axis
+                                  ? trees_.cluster_alignment_shift(cluster)
+                                  : Point3d{};
+        if (!trees_.cluster_points_map(cluster, poses_, scratch, shift)) return;
+        std::vector<Point3f> points;
+        points.reserve(scratch.size());
+        for (const Point3d& p : scratch) {
+          points.push_back(
+              {static_cast<float>(p.x_m), static_cast<float>(p.y_m), static_cast<float>(p.z_m)});
+        }
+        clusters.push_back(std::move(points));
+      });
+      std::vector<std::span<const Point3f>> spans(clusters.begin(), clusters.end());
+      fitter->reseed(m.rht.seed * 1'000'003ULL + t.id);
+      const TerrainRef terrain{&terrain_.grid(), 0.0};
+      const Status status = reconstructor.reconstruct(spans, terrain, *fitter);
+      trees_.mark_reconstructed(t.id, poses_.version());
+      TreeResult& r = results_[t.id];
+      r.coverage_deg = trees_.coverage(t.id, poses_).angle_rad * 180.0 / std::numbers::pi;
+      r.reconstructed = static_cast<bool>(status);
+      if (status) {
+        r.traits = reconstructor.traits();
+        r.curve = curves_.store(t.id, reconstructor.curve());
       }
-      clusters.push_back(std::move(points));
-    });
-    std::vector<std::span<const Point3f>> spans(clusters.begin(), clusters.end());
-    fitter->reseed(m.rht.seed * 1'000'003ULL + t.id);
-    const TerrainRef terrain{&terrain_.grid(), 0.0};
-    const Status status = reconstructor.reconstruct(spans, terrain, *fitter);
-    trees_.mark_reconstructed(t.id, poses_.version());
-    TreeResult& r = results_[t.id];
-    r.coverage_deg = trees_.coverage(t.id, poses_).angle_rad * 180.0 / std::numbers::pi;
-    r.reconstructed = static_cast<bool>(status);
-    if (status) {
-      r.traits = reconstructor.traits();
-      r.curve = curves_.store(t.id, reconstructor.curve());
     }
+  };
+  reconstruct_pending();
+  // As Mission::finish(): stems that coincide once fitted merge, and are fitted again.
+  std::vector<FittedStem> stems;
+  for (int round = 0; round < 4; ++round) {
+    stems.assign(trees_.trees().size(), FittedStem{});
+    for (const TreeRecord& t : trees_.trees()) {
+      const TreeResult& r = results_[t.id];
+      stems[t.id] = {t.alive && t.reconstructed && r.reconstructed && r.traits.has_dbh,
+                     r.traits.x_m, r.traits.y_m, r.traits.dbh_m};
+    }
+    if (trees_.merge_coinciding_stems(stems) == 0) break;
+    for (const TreeRecord& t : trees_.trees()) {
+      if (!t.alive) results_[t.id].reconstructed = false;
+    }
+    reconstruct_pending();
   }
   return {};
 }

@@ -227,6 +227,102 @@ TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed
   EXPECT_EQ(followed, 12u);
 }
 
+TEST_F(TreeManagerTest, FittedStemsThatCoincideMergeUnlessOnePayloadSawBoth) {
+  // Payload 2's pose is 0.9 m off: its cluster of the stem at (5, 0) lands beyond the
+  // association radius (0.75 m) and the merge distance (0.5 m), a second tree.
+  const Pose p1 = at(0, 0), truth2 = at(2, 1), off2 = at(2.9, 1);
+  PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, off2}, {3 * kS, p1}});
+  for (StampNs s : {1 * kS, 2 * kS, 3 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
+  const auto a1 = stem_points(5, 0, 0.2, p1);
+  const auto a2 = stem_points(5, 0, 0.2, truth2);
+  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, a1, 5, 0, p1), poses));
+  ASSERT_TRUE(manager.add_cluster(cluster_of(2 * kS, a2, 5, 0, truth2), poses));
+  // Payload 3 sees two stems 0.8 m apart, side by side in one cloud.
+  const auto b = stem_points(10, 5, 0.2, p1);
+  const auto c = stem_points(10.8, 5, 0.2, p1);
+  ASSERT_TRUE(manager.add_cluster(cluster_of(3 * kS, b, 10, 5, p1), poses));
+  ASSERT_TRUE(manager.add_cluster(cluster_of(3 * kS, c, 10.8, 5, p1), poses));
+  ASSERT_EQ(manager.alive_tree_count(), 4u);
+  EXPECT_FALSE(manager.share_payload(0, 1));
+  EXPECT_TRUE(manager.share_payload(2, 3));
+  for (std::uint32_t t = 0; t < 4; ++t) manager.mark_reconstructed(t, 1);
+
+  // Fitted where the reconstruction (each slice aligned on its clusters' circles) puts them.
+  std::vector<FittedStem> stems{{true, 5.0, 0.0, 0.40},
+                                {true, 5.1, 0.0, 0.25},
+                                {true, 10.0, 5.0, 0.40},
+                                {true, 10.6, 5.0, 0.40}};
+  // DBH 25 cm against 40 cm: two stems.
+  EXPECT_EQ(manager.merge_coinciding_stems(stems), 0u);
+  // 0.8 m apart: beyond the association radius.
+  stems[1] = {true, 5.8, 0.0, 0.42};
+  EXPECT_EQ(manager.merge_coinciding_stems(stems), 0u);
+  // Within 0.1 m and 5 % of DBH: one stem. Trees 2 and 3 agree too, but one payload saw both.
+  stems[1] = {true, 5.1, 0.0, 0.42};
+  std::uint32_t merged = 0;
+  const std::uint64_t allocations =
+      alloc_guard::count_allocations([&] { merged = manager.merge_coinciding_stems(stems); });
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(merged, 1u);
+  EXPECT_EQ(manager.alive_tree_count(), 3u);
+  ASSERT_NE(manager.tree(0), nullptr);
+  EXPECT_EQ(manager.tree(1), nullptr);  // the larger id dies
+  EXPECT_EQ(manager.tree(0)->cluster_count, 2u);
+  EXPECT_FALSE(manager.tree(0)->reconstructed);  // to be fitted again from both clusters
+  EXPECT_TRUE(manager.tree(2)->reconstructed);
+  EXPECT_EQ(manager.stats().stem_merges, 1u);
+  EXPECT_EQ(manager.stats().merges, 1u);
+}
+
+TEST_F(TreeManagerTest, StemMergingOffAtZeroTolerance) {
+  TreeManagerConfig config;
+  config.stem_merge_dbh_tolerance_fraction = 0.0;
+  ASSERT_TRUE(manager.configure(config, ReconstructionConfig{}, 20.0, small_capacity()));
+  const Pose p1 = at(0, 0), truth2 = at(2, 1), off2 = at(2.9, 1);
+  PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, off2}});
+  for (StampNs s : {1 * kS, 2 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
+  const auto a1 = stem_points(5, 0, 0.2, p1);
+  const auto a2 = stem_points(5, 0, 0.2, truth2);
+  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, a1, 5, 0, p1), poses));
+  ASSERT_TRUE(manager.add_cluster(cluster_of(2 * kS, a2, 5, 0, truth2), poses));
+  const std::vector<FittedStem> stems{{true, 5.0, 0.0, 0.40}, {true, 5.0, 0.0, 0.40}};
+  EXPECT_EQ(manager.merge_coinciding_stems(stems), 0u);
+  EXPECT_EQ(manager.alive_tree_count(), 2u);
+}
+
+TEST_F(TreeManagerTest, AlignmentShiftPutsEachClustersAxisOnItsTree) {
+  // Payload 2 is placed 0.4 m east: its cluster joins the tree (within 0.75 m), whose position
+  // is the mean, 0.2 m from each.
+  const Pose p1 = at(0, 0), truth2 = at(2, 1), off2 = at(2.4, 1);
+  PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, off2}});
+  for (StampNs s : {1 * kS, 2 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
+  const auto a1 = stem_points(5, 0, 0.2, p1);
+  const auto a2 = stem_points(5, 0, 0.2, truth2);
+  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, a1, 5, 0, p1), poses));
+  ASSERT_TRUE(manager.add_cluster(cluster_of(2 * kS, a2, 5, 0, truth2), poses));
+  ASSERT_EQ(manager.alive_tree_count(), 1u);
+  EXPECT_NEAR(manager.tree(0)->position_map.x_m, 5.2, 1e-3);
+  const Point3d s0 = manager.cluster_alignment_shift(0);
+  const Point3d s1 = manager.cluster_alignment_shift(1);
+  EXPECT_NEAR(s0.x_m, 0.2, 1e-3);
+  EXPECT_NEAR(s1.x_m, -0.2, 1e-3);
+  EXPECT_NEAR(s0.y_m, 0.0, 1e-3);
+  EXPECT_EQ(s0.z_m, 0.0);  // XY only: the terrain sets the heights
+  // Shifted, both clusters' points ring the same axis.
+  FixedVector<Point3d> out(a1.size());
+  for (std::uint32_t c = 0; c < 2; ++c) {
+    ASSERT_TRUE(manager.cluster_points_map(c, poses, out, manager.cluster_alignment_shift(c)));
+    double sx = 0, sy = 0;
+    for (const Point3d& p : out) {
+      sx += p.x_m;
+      sy += p.y_m;
+    }
+    EXPECT_NEAR(sx / static_cast<double>(out.size()), 5.2, 2e-3) << "cluster " << c;
+    EXPECT_NEAR(sy / static_cast<double>(out.size()), 0.0, 2e-3) << "cluster " << c;
+  }
+  EXPECT_EQ(manager.cluster_alignment_shift(99).x_m, 0.0);  // unknown index
+}
+
 TEST_F(TreeManagerTest, ClusterWithoutPoseIsRejectedAndCounted) {
   PoseGraphView poses(1, {{1 * kS, at(0, 0)}});
   ASSERT_TRUE(manager.add_payload(5 * kS, {}));
