@@ -192,6 +192,11 @@ struct TreeManagerConfig {
   /// a payload that sees a stem from one side at long range places its axis up to ~0.7 m off
   /// (0.5 m left such clusters as duplicate trees: precision 0.42 -> 0.54 on `mixed`, seed 1).
   double association_radius_m = 0.75;
+  /// Not in the paper: a cluster joins only a tree whose mean segmentation radius is within this
+  /// factor of its own. A sapling or twig a metre from a stem (radius 3 cm against 20 cm) would
+  /// otherwise join the stem's tree, pull its mean axis by decimetres, and make its payload look
+  /// as if it saw the tree and a duplicate apart. 0 = any radius (the paper).
+  double association_max_radius_ratio = 2.5;
   double merge_distance_m = 0.5;  ///< two trees closer than this (or overlapping) merge
   /// Not in the paper: two reconstructed trees whose breast-height circles lie within
   /// association_radius_m and whose DBH differ by at most this fraction of the larger, with no

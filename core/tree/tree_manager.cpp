@@ -98,12 +98,19 @@ std::optional<std::uint32_t> TreeManager::nearest_tree(const Point3d& p, double 
   for (const TreeRecord& t : trees_) {
     if (!t.alive || t.id == exclude) continue;
     const double d = distance_xy(t.position_map, p);
+    if (!radii_agree(probe_radius_m, t.mean_radius_m)) continue;
     if (d <= reach(radius_m, probe_radius_m, t.mean_radius_m) && d < best_d) {
       best_d = d;
       best = t.id;
     }
   }
   return best;
+}
+
+bool TreeManager::radii_agree(double a_m, double b_m) const {
+  const double limit = config_.association_max_radius_ratio;
+  if (!(limit > 0.0) || !(a_m > 0.0) || !(b_m > 0.0)) return true;
+  return std::max(a_m, b_m) <= limit * std::min(a_m, b_m);
 }
 
 std::uint32_t TreeManager::new_tree() {

@@ -206,9 +206,12 @@ class TreeManager {
   };
 
   /// The nearest alive tree (not `exclude`) within reach of p: radius_m, or the probe's radius
-  /// plus the tree's mean radius when larger.
+  /// plus the tree's mean radius when larger; and whose mean radius agrees with the probe's
+  /// (radii_agree).
   std::optional<std::uint32_t> nearest_tree(const Point3d& p, double radius_m,
                                             double probe_radius_m, std::uint32_t exclude) const;
+  /// Whether two segmentation radii may belong to one stem (association_max_radius_ratio).
+  [[nodiscard]] bool radii_agree(double a_m, double b_m) const;
   std::uint32_t new_tree();
   void attach(std::uint32_t cluster, std::uint32_t tree_id);
   void rebuild_lists();

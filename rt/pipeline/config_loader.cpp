@@ -506,6 +506,10 @@ const std::vector<Field>& schema() {
     s.push_back(real("tree_manager", "association_radius_m",
                      SYLVA_AT(method.tree_manager.association_radius_m), 0.01, 10.0,
                      "a cluster joins a tree this close"));
+    s.push_back(real("tree_manager", "association_max_radius_ratio",
+                     SYLVA_AT(method.tree_manager.association_max_radius_ratio), 0.0, 100.0,
+                     "a cluster joins only a tree whose mean radius is within this factor of its "
+                     "own (0: any radius, the paper)"));
     s.push_back(real("tree_manager", "merge_distance_m",
                      SYLVA_AT(method.tree_manager.merge_distance_m), 0.0, 10.0,
                      "trees closer than this after realignment merge"));

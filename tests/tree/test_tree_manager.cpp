@@ -323,6 +323,36 @@ TEST_F(TreeManagerTest, AlignmentShiftPutsEachClustersAxisOnItsTree) {
   EXPECT_EQ(manager.cluster_alignment_shift(99).x_m, 0.0);  // unknown index
 }
 
+TEST_F(TreeManagerTest, ASaplingBesideAStemDoesNotJoinItsTree) {
+  // A 3 cm sapling 0.5 m from a 20 cm stem: within the association radius, but no cluster of
+  // that stem. It makes its own tree, and the stem's position stays on the stem.
+  const Pose p = at(0, 0);
+  PoseGraphView poses(1, {{1 * kS, p}, {2 * kS, p}});
+  for (StampNs s : {1 * kS, 2 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
+  const auto stem = stem_points(5, 0, 0.2, p);
+  const auto sapling = stem_points(5.5, 0, 0.03, p);
+  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, stem, 5, 0, p), poses));
+  ClusterInput thin = cluster_of(2 * kS, sapling, 5.5, 0, p);
+  thin.radius_m = 0.03f;
+  ASSERT_TRUE(manager.add_cluster(thin, poses));
+  EXPECT_EQ(manager.alive_tree_count(), 2u);
+  EXPECT_NEAR(manager.tree(0)->position_map.x_m, 5.0, 1e-3);
+  // A cluster of the stem with a radius within the factor (2.5) joins it.
+  ClusterInput again = cluster_of(2 * kS, stem, 5.05, 0, p);
+  again.radius_m = 0.12f;
+  ASSERT_EQ(*manager.add_cluster(again, poses), 0u);
+
+  // With the gate off (the paper), the sapling joins the stem's tree and pulls its mean axis.
+  TreeManagerConfig any;
+  any.association_max_radius_ratio = 0.0;
+  ASSERT_TRUE(manager.configure(any, ReconstructionConfig{}, 20.0, small_capacity()));
+  for (StampNs s : {1 * kS, 2 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
+  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, stem, 5, 0, p), poses));
+  ASSERT_TRUE(manager.add_cluster(thin, poses));
+  EXPECT_EQ(manager.alive_tree_count(), 1u);
+  EXPECT_NEAR(manager.tree(0)->position_map.x_m, 5.25, 1e-3);
+}
+
 TEST_F(TreeManagerTest, ClusterWithoutPoseIsRejectedAndCounted) {
   PoseGraphView poses(1, {{1 * kS, at(0, 0)}});
   ASSERT_TRUE(manager.add_payload(5 * kS, {}));
