@@ -32,14 +32,9 @@ void Dbscan::mark_core_points(std::span<const Point3f> points, std::span<std::in
     labels[i] = kNoise;
     core_[i] = 0;
     if (!grid_.is_indexed(static_cast<std::uint32_t>(i))) continue;
-    std::uint32_t count = 0;
     const Point3f& p = points[i];
-    // Only "at least min_points" matters: stop counting there (most of the cost in dense bands).
-    grid_.for_each_within(p.x_m, p.y_m, p.z_m, eps, [&](std::uint32_t, float) {
-      ++count;
-      return count < min_points;
-    });
-    core_[i] = count >= min_points ? 1 : 0;
+    // Only "at least min_points" matters: counting stops there (most of the cost in dense bands).
+    core_[i] = grid_.count_within(p.x_m, p.y_m, p.z_m, eps, min_points) >= min_points ? 1 : 0;
   }
 }
 

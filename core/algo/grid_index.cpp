@@ -114,6 +114,49 @@ bool GridIndex::finish_build() {
   return true;
 }
 
+bool GridIndex::count_cell(std::int32_t gx, std::int32_t gy, std::int32_t gz, float x, float y,
+                           float z, float r2, std::uint32_t at_most, std::uint32_t& count) const {
+  const std::uint32_t b = bucket_of(gx, gy, gz);
+  for (std::uint32_t s = bucket_start_[b]; s < bucket_start_[b + 1]; ++s) {
+    const SortedPoint& sp = sorted_points_[s];
+    if (sp.cx != gx || sp.cy != gy || sp.cz != gz) continue;  // shares the bucket only
+    const float dx = sp.x - x, dy = sp.y - y, dz = planar_ ? 0.0f : sp.z - z;
+    if (dx * dx + dy * dy + dz * dz > r2) continue;
+    if (++count >= at_most) return true;
+  }
+  return false;
+}
+
+std::uint32_t GridIndex::count_within(float x, float y, float z, float radius_m,
+                                      std::uint32_t at_most) const {
+  std::uint32_t count = 0;
+  if (at_most == 0 || size_ == 0 || !(radius_m >= 0.0f) || !std::isfinite(x) || !std::isfinite(y) ||
+      (!planar_ && !std::isfinite(z))) {
+    return count;
+  }
+  const float r2 = radius_m * radius_m;
+  // The same cells as for_each_within_unless, clipped to the occupied range.
+  const std::int32_t x0 = std::max(cell_of(x - radius_m), min_cell_[0]);
+  const std::int32_t x1 = std::min(cell_of(x + radius_m), max_cell_[0]);
+  const std::int32_t y0 = std::max(cell_of(y - radius_m), min_cell_[1]);
+  const std::int32_t y1 = std::min(cell_of(y + radius_m), max_cell_[1]);
+  const std::int32_t z0 = planar_ ? 0 : std::max(cell_of(z - radius_m), min_cell_[2]);
+  const std::int32_t z1 = planar_ ? 0 : std::min(cell_of(z + radius_m), max_cell_[2]);
+  // The own cell first; it is one of the range's cells whenever it is occupied at all.
+  const std::int32_t ox = cell_of(x), oy = cell_of(y), oz = planar_ ? 0 : cell_of(z);
+  const bool own_in_range = ox >= x0 && ox <= x1 && oy >= y0 && oy <= y1 && oz >= z0 && oz <= z1;
+  if (own_in_range && count_cell(ox, oy, oz, x, y, z, r2, at_most, count)) return count;
+  for (std::int32_t gz = z0; gz <= z1; ++gz) {
+    for (std::int32_t gy = y0; gy <= y1; ++gy) {
+      for (std::int32_t gx = x0; gx <= x1; ++gx) {
+        if (own_in_range && gx == ox && gy == oy && gz == oz) continue;
+        if (count_cell(gx, gy, gz, x, y, z, r2, at_most, count)) return count;
+      }
+    }
+  }
+  return count;
+}
+
 float GridIndex::kth_neighbour_distance(std::uint32_t self, std::size_t k,
                                         float max_distance_m) const {
   constexpr float kInf = std::numeric_limits<float>::infinity();

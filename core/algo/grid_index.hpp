@@ -71,6 +71,13 @@ class GridIndex {
     return bucket_of(cx_[i], cy_[i], cz_[i]);
   }
 
+  /// The number of indexed points within `radius_m` (inclusive) of the query, counted until it
+  /// reaches `at_most` (then at_most): the same answer as counting with for_each_within() and
+  /// stopping there, found sooner because the query's own cell, the one most likely full of
+  /// neighbours, is visited first (DBSCAN's core test: "at least min_points?").
+  [[nodiscard]] std::uint32_t count_within(float x, float y, float z, float radius_m,
+                                           std::uint32_t at_most) const;
+
   /// Distance to the k-th nearest indexed point other than point `self`, or `max_distance_m` if
   /// that is smaller (the search stops there, which bounds the cost for isolated points); +inf if
   /// fewer than k others exist (and max_distance_m is infinite). k <= kMaxK.
@@ -82,6 +89,10 @@ class GridIndex {
 
  private:
   [[nodiscard]] std::int32_t cell_of(float v) const;
+  /// Points of cell (gx, gy, gz) within sqrt(r2) of (x, y, z), added to `count` until it reaches
+  /// at_most; true once it has.
+  bool count_cell(std::int32_t gx, std::int32_t gy, std::int32_t gz, float x, float y, float z,
+                  float r2, std::uint32_t at_most, std::uint32_t& count) const;
   [[nodiscard]] std::uint32_t bucket_of(std::int32_t cx, std::int32_t cy, std::int32_t cz) const {
     const auto h = static_cast<std::uint32_t>(cx) * 73856093u ^
                    static_cast<std::uint32_t>(cy) * 19349663u ^

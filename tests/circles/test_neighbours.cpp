@@ -117,6 +117,46 @@ TEST(GridIndex, RadiusQueryMatchesBruteForce3dAnd2d) {
   }
 }
 
+TEST(GridIndex, CountWithinIsTheRadiusCountCappedAtAtMost) {
+  // DBSCAN's core test: "at least min_points within eps?". count_within visits the own cell
+  // first; its answer must be min(brute-force count, at_most) for every cap, for queries on
+  // indexed points (DBSCAN's) and off them, 3-D and planar, dense enough that the cap is reached.
+  for (bool planar : {false, true}) {
+    SCOPED_TRACE(::testing::Message() << "planar " << planar);
+    auto points = random_cloud(41, 4000, 1.0f);
+    points[7].y_m = std::numeric_limits<float>::infinity();
+    GridIndex grid(points.size());
+    ASSERT_TRUE(grid.build(points, 0.1f, planar));
+    Xoshiro256 rng(42);
+    std::size_t capped = 0;
+    for (std::size_t q = 0; q < 400; ++q) {
+      Point3f query = points[(q * 13) % points.size()];
+      if (q % 2 == 1) {  // off the points, partly outside the occupied cells
+        query = Point3f{static_cast<float>(rng.uniform01() * 1.4 - 0.2),
+                        static_cast<float>(rng.uniform01() * 1.4 - 0.2),
+                        static_cast<float>(rng.uniform01() * 0.5 - 0.1)};
+      }
+      if (!std::isfinite(query.y_m)) continue;
+      std::uint32_t want = 0;
+      for (std::uint32_t i = 0; i < points.size(); ++i) {
+        if (!std::isfinite(points[i].y_m)) continue;
+        const float dx = points[i].x_m - query.x_m, dy = points[i].y_m - query.y_m;
+        const float dz = planar ? 0.0f : points[i].z_m - query.z_m;
+        if (dx * dx + dy * dy + dz * dz <= 0.01f) ++want;
+      }
+      for (std::uint32_t at_most : {1u, 5u, 20u, 1000000u}) {
+        EXPECT_EQ(grid.count_within(query.x_m, query.y_m, query.z_m, 0.1f, at_most),
+                  std::min(want, at_most))
+            << "query " << q << " at_most " << at_most;
+      }
+      capped += want >= 20 ? 1 : 0;
+    }
+    EXPECT_GT(capped, 50u);  // the cap of 20 was reached often enough to matter
+    EXPECT_EQ(grid.count_within(0.5f, 0.5f, 0.1f, 0.1f, 0), 0u);
+    EXPECT_EQ(grid.count_within(std::numeric_limits<float>::quiet_NaN(), 0.5f, 0.1f, 0.1f, 5), 0u);
+  }
+}
+
 TEST(GridIndex, KthNeighbourDistanceMatchesBruteForce) {
   const std::uint64_t seed = 41;
   Xoshiro256 rng(seed);
