@@ -113,7 +113,9 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
         Csf::cells_needed(side_m, side_m, config.terrain.cloth_resolution_m, nullptr, nullptr);
     cloth_cells = static_cast<std::uint32_t>(std::min<std::uint64_t>(needed, cloth_cells));
   }
-  if (Status s = csf_.configure(max_points, config.terrain, cloth_cells); !s.ok()) return s;
+  if (Status s = csf_.configure(max_points, config.terrain, cloth_cells, lanes); !s.ok()) {
+    return s;
+  }
   config_ = config;
   max_points_ = max_points;
   const SegmentationConfig& seg = config.segmentation;
@@ -138,6 +140,9 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   cluster_indices_.assign(max_points, 0);
   normalised_of_.assign(max_points, 0);
   slice_.allocate(slice_points);
+  lane_slices_.clear();
+  lane_slices_.resize(lanes - 1);
+  for (FixedVector<Point2f>& slice : lane_slices_) slice.allocate(slice_points);
   cluster_point_count_ = 0;
   // Bands are disjoint in height and a cluster has at least max(min_cluster_points,
   // dbscan_min_points) points, which bounds the candidates of one payload.
@@ -153,6 +158,7 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   kept_fitness_.allocate(max_candidates);
   clusters_.allocate(max_candidates);
   fit_tasks_.allocate(max_candidates);
+  axis_tasks_.allocate(max_candidates);
   assign_tasks_.allocate(kAssignChunksPerLane * lanes);
   axis_index_.configure();
   configured_ = true;
@@ -163,7 +169,7 @@ std::uint64_t PayloadSegmenter::buffer_bytes() const noexcept {
   return csf_.buffer_bytes() + (dbscan_ ? dbscan_->buffer_bytes() : 0) +
          buffer_bytes_of(work_, source_, band_, labels_, offsets_, cluster_points_,
                          cluster_indices_, normalised_of_, slice_, candidates_, support_,
-                         kept_candidate_, kept_, kept_fitness_, clusters_, fit_tasks_,
+                         kept_candidate_, kept_, kept_fitness_, clusters_, fit_tasks_, axis_tasks_,
                          assign_tasks_) +
          axis_index_.buffer_bytes();
 }
@@ -188,6 +194,87 @@ void PayloadSegmenter::assign_task(void* self_ptr, std::size_t task, std::size_t
       assign_to_axes(self.assign_points_.subspan(t.begin, t.end - t.begin), self.kept_.span(),
                      self.config_.segmentation.assignment_max_distance_m,
                      self.assign_labels_.subspan(t.begin, t.end - t.begin), &self.axis_index_);
+}
+
+void PayloadSegmenter::rotate_task(void* context, std::size_t task, std::size_t /*lane*/) {
+  const RotateContext& ctx = *static_cast<const RotateContext*>(context);
+  const AssignTask& t = ctx.self->assign_tasks_[task];
+  for (std::size_t i = t.begin; i < t.end; ++i)
+    ctx.self->work_[i] = rotate(ctx.r_gs, ctx.points[i]);
+}
+
+void PayloadSegmenter::axis_task(void* context, std::size_t a, std::size_t lane) {
+  const AxisContext& ctx = *static_cast<const AxisContext*>(context);
+  PayloadSegmenter& self = *ctx.self;
+  AxisTask& t = self.axis_tasks_[a];
+  CircleFitter& fitter = lane == 0 ? *self.fitter_ : *self.lane_fitters_[lane - 1];
+  FixedVector<Point2f>& slice = lane == 0 ? self.slice_ : self.lane_slices_[lane - 1];
+  // Axis points: where the stem is at normalised height dbh_m. A band cylinder's axis comes from
+  // two circles 0.6-0.8 m apart, so extrapolating it from the upper bands to breast height
+  // multiplies the circles' centre errors (several cm on thin stems); when the cluster has points
+  // in the slice at dbh_m, one windowed circle fit there gives the centre instead.
+  const SegmentationConfig& seg = self.config_.segmentation;
+  const double dbh_m = ctx.dbh_m;
+  const double half_slice = 0.5 * seg.cylinder_slice_thickness_m;
+  SegmentedCluster& out = self.clusters_[a];
+  Point3d axis = axis_at_height(self.kept_[a], dbh_m);
+  // A kept cylinder of an upper band reaches breast height only by extrapolating its axis over
+  // metres, where a few degrees of tilt error become decimetres (and the windowed fit below
+  // then finds no points). The fittest candidate of the band that holds breast height and
+  // agrees with it gives the start instead.
+  if (a < self.kept_candidate_.size()) {
+    const CylinderCandidate& kept = self.candidates_[self.kept_candidate_[a]];
+    const CylinderCandidate* best = nullptr;
+    for (const CylinderCandidate& c : self.candidates_) {
+      if (!(seg.band_low_m[c.band] <= dbh_m && dbh_m <= seg.band_high_m[c.band])) continue;
+      if (c.band == kept.band || !axes_agree(c, kept, seg)) continue;
+      if (best == nullptr || c.fitness > best->fitness) best = &c;
+    }
+    if (best != nullptr &&
+        !(seg.band_low_m[kept.band] <= dbh_m && dbh_m <= seg.band_high_m[kept.band])) {
+      axis = axis_at_height(best->cylinder, dbh_m);
+      t.from_breast_band = true;
+    }
+  }
+  const double r = self.kept_[a].radius_m;
+  slice.clear();
+  for (std::uint32_t j = out.first_point; j < out.first_point + out.point_count; ++j) {
+    const Point3f& q = self.work_[self.normalised_of_[j]];
+    if (std::abs(static_cast<double>(q.z_m) - dbh_m) > half_slice) continue;
+    if (std::hypot(q.x_m - axis.x_m, q.y_m - axis.y_m) > 1.5 * r + 0.05) continue;
+    if (!slice.try_push_back(Point2f{q.x_m, q.y_m})) break;
+  }
+  if (slice.size() >= 3) {
+    CircleWindow window;
+    window.active = true;
+    window.previous = Circle{axis.x_m, axis.y_m, r};
+    window.max_centre_step_m = std::max(0.05, 0.5 * r);
+    window.radius_low = 0.7;
+    window.radius_high = 1.3;
+    fitter.reseed(self.config_.rht.seed);
+    const CircleFitResult fit =
+        fitter.fit(slice.span(), window, seg.min_radius_m, seg.max_radius_m);
+    if (fit.found) {
+      axis.x_m = fit.circle.cx_m;
+      axis.y_m = fit.circle.cy_m;
+      t.refined = true;
+    }
+  }
+  std::optional<double> ground = ctx.terrain->height_at(axis.x_m, axis.y_m);
+  if (!ground && out.point_count > 0) {
+    // Cloth unknown under the axis (payload edge): the mean terrain under its points.
+    double sum = 0.0;
+    for (std::uint32_t j = out.first_point; j < out.first_point + out.point_count; ++j) {
+      const Point3f g = rotate(ctx.r_gs, self.cluster_points_[j]);
+      sum += ctx.terrain->height_at(g.x_m, g.y_m).value_or(0.0);
+    }
+    ground = sum / static_cast<double>(out.point_count);
+  }
+  const Point3f axis_g{static_cast<float>(axis.x_m), static_cast<float>(axis.y_m),
+                       static_cast<float>(ground.value_or(0.0) + dbh_m)};
+  out.axis_point_sensor = rotate(ctx.r_sg, axis_g);
+  out.radius_m = static_cast<float>(self.kept_[a].radius_m);
+  out.fitness = a < self.kept_fitness_.size() ? self.kept_fitness_[a] : 0.0f;
 }
 
 Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> points,
@@ -220,10 +307,19 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
   const Eigen::Matrix3d r_gs_d = r_map_g.transpose() * r_map_sensor;
   const Eigen::Matrix3f r_gs = r_gs_d.cast<float>();
   const Eigen::Matrix3f r_sg = r_gs.transpose();
-  for (std::size_t i = 0; i < n; ++i) work_[i] = rotate(r_gs, points[i]);
+  {  // Per point independent: contiguous chunks as tasks.
+    RotateContext context{this, points, r_gs};
+    const std::size_t chunks = tasks.lanes() == 1 ? 1 : assign_tasks_.capacity();
+    assign_tasks_.clear();
+    for (std::size_t t = 0; t < chunks; ++t) {
+      (void)assign_tasks_.try_push_back(AssignTask{n * t / chunks, n * (t + 1) / chunks, {}});
+    }
+    tasks.run(assign_tasks_.size(), &PayloadSegmenter::rotate_task, &context);
+  }
 
   // 2. CSF in G.
-  Result<CsfResult> csf = csf_.process(std::span<const Point3f>(work_.data(), n), should_stop);
+  Result<CsfResult> csf =
+      csf_.process(std::span<const Point3f>(work_.data(), n), should_stop, &tasks);
   if (!csf.ok()) return std::move(csf).error();
   const CsfResult& cloth_result = csf.value();
   terrain_ = cloth_result.cloth;
@@ -429,71 +525,14 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
   }
   cluster_point_count_ = running;
 
-  // Axis points: where the stem is at normalised height dbh_m. A band cylinder's axis comes from
-  // two circles 0.6-0.8 m apart, so extrapolating it from the upper bands to breast height
-  // multiplies the circles' centre errors (several cm on thin stems); when the cluster has points
-  // in the slice at dbh_m, one windowed circle fit there gives the centre instead.
-  const double half_slice = 0.5 * seg.cylinder_slice_thickness_m;
-  for (std::size_t a = 0; a < n_axes; ++a) {
-    SegmentedCluster& out = clusters_[a];
-    Point3d axis = axis_at_height(kept_[a], dbh_m);
-    // A kept cylinder of an upper band reaches breast height only by extrapolating its axis over
-    // metres, where a few degrees of tilt error become decimetres (and the windowed fit below
-    // then finds no points). The fittest candidate of the band that holds breast height and
-    // agrees with it gives the start instead.
-    if (a < kept_candidate_.size()) {
-      const CylinderCandidate& kept = candidates_[kept_candidate_[a]];
-      const CylinderCandidate* best = nullptr;
-      for (const CylinderCandidate& c : candidates_) {
-        if (!(seg.band_low_m[c.band] <= dbh_m && dbh_m <= seg.band_high_m[c.band])) continue;
-        if (c.band == kept.band || !axes_agree(c, kept, seg)) continue;
-        if (best == nullptr || c.fitness > best->fitness) best = &c;
-      }
-      if (best != nullptr &&
-          !(seg.band_low_m[kept.band] <= dbh_m && dbh_m <= seg.band_high_m[kept.band])) {
-        axis = axis_at_height(best->cylinder, dbh_m);
-        ++stats.axis_points_from_breast_band;
-      }
-    }
-    const double r = kept_[a].radius_m;
-    slice_.clear();
-    for (std::uint32_t j = out.first_point; j < out.first_point + out.point_count; ++j) {
-      const Point3f& q = work_[normalised_of_[j]];
-      if (std::abs(static_cast<double>(q.z_m) - dbh_m) > half_slice) continue;
-      if (std::hypot(q.x_m - axis.x_m, q.y_m - axis.y_m) > 1.5 * r + 0.05) continue;
-      if (!slice_.try_push_back(Point2f{q.x_m, q.y_m})) break;
-    }
-    if (slice_.size() >= 3) {
-      CircleWindow window;
-      window.active = true;
-      window.previous = Circle{axis.x_m, axis.y_m, r};
-      window.max_centre_step_m = std::max(0.05, 0.5 * r);
-      window.radius_low = 0.7;
-      window.radius_high = 1.3;
-      fitter_->reseed(config_.rht.seed);
-      const CircleFitResult fit =
-          fitter_->fit(slice_.span(), window, seg.min_radius_m, seg.max_radius_m);
-      if (fit.found) {
-        axis.x_m = fit.circle.cx_m;
-        axis.y_m = fit.circle.cy_m;
-        ++stats.refined_axis_points;
-      }
-    }
-    std::optional<double> ground = terrain.height_at(axis.x_m, axis.y_m);
-    if (!ground && out.point_count > 0) {
-      // Cloth unknown under the axis (payload edge): the mean terrain under its points.
-      double sum = 0.0;
-      for (std::uint32_t j = out.first_point; j < out.first_point + out.point_count; ++j) {
-        const Point3f g = rotate(r_gs, cluster_points_[j]);
-        sum += terrain.height_at(g.x_m, g.y_m).value_or(0.0);
-      }
-      ground = sum / static_cast<double>(out.point_count);
-    }
-    const Point3f axis_g{static_cast<float>(axis.x_m), static_cast<float>(axis.y_m),
-                         static_cast<float>(ground.value_or(0.0) + dbh_m)};
-    out.axis_point_sensor = rotate(r_sg, axis_g);
-    out.radius_m = static_cast<float>(kept_[a].radius_m);
-    out.fitness = a < kept_fitness_.size() ? kept_fitness_[a] : 0.0f;
+  // Axis points: one task per kept axis (axis_task), each independent of the others.
+  axis_tasks_.clear();
+  for (std::size_t a = 0; a < n_axes; ++a) (void)axis_tasks_.try_push_back(AxisTask{});
+  AxisContext axis_context{this, &terrain, r_gs, r_sg, dbh_m};
+  tasks.run(axis_tasks_.size(), &PayloadSegmenter::axis_task, &axis_context);
+  for (const AxisTask& t : axis_tasks_) {
+    stats.axis_points_from_breast_band += t.from_breast_band ? 1 : 0;
+    stats.refined_axis_points += t.refined ? 1 : 0;
   }
   return stats;
 }

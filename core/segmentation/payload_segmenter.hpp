@@ -24,6 +24,7 @@
 // to the sequential one whatever the lanes (tested).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -152,7 +153,7 @@ class PayloadSegmenter {
   std::vector<Point3f> cluster_points_;  ///< a band's points sorted by cluster, then the output
   std::vector<std::uint32_t> cluster_indices_;
   std::vector<std::uint32_t> normalised_of_;  ///< per output point: its index in work_
-  FixedVector<Point2f> slice_;                ///< the breast-height slice of one cluster
+  FixedVector<Point2f> slice_;                ///< the breast-height slice of one cluster (lane 0)
   std::size_t cluster_point_count_ = 0;
   FixedVector<CylinderCandidate> candidates_;
   FixedVector<std::uint8_t> support_;          ///< per candidate: bit b set when band b agrees
@@ -169,15 +170,36 @@ class PayloadSegmenter {
     CylinderFit fit{};
     std::uint64_t truncated_slices = 0;
   };
-  struct AssignTask {
+  struct AssignTask {  ///< a chunk of points (step 7; step 1 reuses the chunks)
     std::size_t begin = 0, end = 0;
     AssignmentStats stats{};
   };
+  /// One kept axis's axis point (process() step 8); its two counters for the stats.
+  struct AxisTask {
+    bool from_breast_band = false;
+    bool refined = false;
+  };
+  struct AxisContext {
+    PayloadSegmenter* self;
+    const TerrainGrid* terrain;
+    Eigen::Matrix3f r_gs, r_sg;  ///< sensor -> G and back
+    double dbh_m;
+  };
+  /// Step 1 on the chunks of assign_tasks_: the payload into G.
+  struct RotateContext {
+    PayloadSegmenter* self;
+    std::span<const Point3f> points;
+    Eigen::Matrix3f r_gs;
+  };
+  static void rotate_task(void* context, std::size_t task, std::size_t lane);
   static void fit_task(void* self, std::size_t task, std::size_t lane);
+  static void axis_task(void* context, std::size_t axis, std::size_t lane);
   static void assign_task(void* self, std::size_t task, std::size_t lane);
   std::vector<std::unique_ptr<BandCylinderFitter>> lane_band_fitters_;
   std::vector<std::unique_ptr<CircleFitter>> lane_fitters_;
   FixedVector<FitTask> fit_tasks_;
+  FixedVector<AxisTask> axis_tasks_;
+  std::vector<FixedVector<Point2f>> lane_slices_;  ///< slice_ of each lane beyond the first
   FixedVector<AssignTask> assign_tasks_;
   AxisIndex axis_index_;  ///< the kept axes by grid cell, for the assignment
   std::span<const Point3f> assign_points_;

@@ -22,8 +22,13 @@ std::string fmt(double v) {
 
 }  // namespace
 
-Status Csf::configure(std::size_t max_points, const TerrainConfig& config,
-                      std::uint32_t max_cells) {
+Status Csf::configure(std::size_t max_points, const TerrainConfig& config, std::uint32_t max_cells,
+                      std::size_t lanes) {
+  if (lanes < 1 || lanes > kMaxLanes) {
+    return fail(ErrorCode::kInvalidArgument, "csf: lanes: expected 1 .. " +
+                                                 std::to_string(kMaxLanes) + ", found " +
+                                                 std::to_string(lanes));
+  }
   if (!(config.cloth_resolution_m > 0.0) || !std::isfinite(config.cloth_resolution_m)) {
     return fail(ErrorCode::kInvalidArgument, "terrain.cloth_resolution_m: expected > 0, found " +
                                                  fmt(config.cloth_resolution_m));
@@ -48,6 +53,11 @@ Status Csf::configure(std::size_t max_points, const TerrainConfig& config,
   column_nearest_.assign(cells, -1);
   scratch_index_.assign(cells + 1, 0);
   scratch_bound_.assign(cells + 1, 0.0f);
+  lanes_ = lanes;
+  lane_ihv_.assign((lanes - 1) * cells, 0.0f);
+  lane_support_.assign((lanes - 1) * cells, 0);
+  chunks_.assign(kChunksPerLane * lanes, Chunk{});
+  chunk_count_ = 0;
   cloth_ = TerrainGrid{};
   cloth_.height_m.reserve(cells);
   cloth_.ground_support.reserve(cells);
@@ -178,7 +188,85 @@ std::uint64_t Csf::smooth_slopes(std::uint32_t nx, std::uint32_t ny) {
   return fixed;
 }
 
-Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldStop& should_stop) {
+void Csf::make_chunks(std::size_t points, std::size_t lanes) {
+  const std::size_t count = lanes == 1 ? 1 : std::min(chunks_.size(), kChunksPerLane * lanes);
+  chunk_count_ = count;
+  for (std::size_t c = 0; c < count; ++c) {
+    chunks_[c] = Chunk{};
+    chunks_[c].begin = points * c / count;
+    chunks_[c].end = points * (c + 1) / count;
+  }
+}
+
+void Csf::bounds_task(void* context, std::size_t chunk, std::size_t /*lane*/) {
+  const PassContext& ctx = *static_cast<const PassContext*>(context);
+  Chunk& k = ctx.self->chunks_[chunk];
+  k.lo_x = k.lo_y = std::numeric_limits<double>::infinity();
+  k.hi_x = k.hi_y = -k.lo_x;
+  k.top = -std::numeric_limits<float>::infinity();  // highest inverted point
+  for (std::size_t i = k.begin; i < k.end; ++i) {
+    const Point3f& p = ctx.cloud[i];
+    ctx.self->labels_[i] = kLabelNonGround;
+    if (!finite(p)) {
+      ++k.non_finite;
+      continue;
+    }
+    k.lo_x = std::min(k.lo_x, static_cast<double>(p.x_m));
+    k.hi_x = std::max(k.hi_x, static_cast<double>(p.x_m));
+    k.lo_y = std::min(k.lo_y, static_cast<double>(p.y_m));
+    k.hi_y = std::max(k.hi_y, static_cast<double>(p.y_m));
+    k.top = std::max(k.top, -p.z_m);
+  }
+}
+
+namespace {
+
+std::size_t node_of(const Point3f& p, double origin_x, double origin_y, double inv_res,
+                    std::uint32_t nx) {
+  const auto ix = static_cast<std::size_t>(std::lround((p.x_m - origin_x) * inv_res));
+  const auto iy = static_cast<std::size_t>(std::lround((p.y_m - origin_y) * inv_res));
+  return iy * nx + ix;
+}
+
+}  // namespace
+
+void Csf::heights_task(void* context, std::size_t chunk, std::size_t lane) {
+  const PassContext& ctx = *static_cast<const PassContext*>(context);
+  Csf& self = *ctx.self;
+  const Chunk& k = self.chunks_[chunk];
+  const Grid& g = ctx.grid;
+  // Lane 0 writes ihv_ itself, the others their own copies (the maxima are merged afterwards).
+  float* ihv = lane == 0 ? self.ihv_.data() : self.lane_ihv_.data() + (lane - 1) * self.max_cells_;
+  for (std::size_t i = k.begin; i < k.end; ++i) {
+    const Point3f& p = ctx.cloud[i];
+    if (!finite(p)) continue;
+    float& h = ihv[node_of(p, g.origin_x, g.origin_y, g.inv_res, g.nx)];
+    if (std::isnan(h) || -p.z_m > h) h = -p.z_m;
+  }
+}
+
+void Csf::labels_task(void* context, std::size_t chunk, std::size_t lane) {
+  const PassContext& ctx = *static_cast<const PassContext*>(context);
+  Csf& self = *ctx.self;
+  Chunk& k = self.chunks_[chunk];
+  const Grid& g = ctx.grid;
+  std::uint8_t* support = lane == 0 ? self.cloth_.ground_support.data()
+                                    : self.lane_support_.data() + (lane - 1) * self.max_cells_;
+  const double threshold = self.config_.class_threshold_m;
+  for (std::size_t i = k.begin; i < k.end; ++i) {
+    const Point3f& p = ctx.cloud[i];
+    if (!finite(p)) continue;
+    const auto h = self.cloth_.height_at(p.x_m, p.y_m);
+    if (h && std::abs(static_cast<double>(p.z_m) - *h) < threshold) {
+      self.labels_[i] = kLabelGround;
+      support[node_of(p, g.origin_x, g.origin_y, g.inv_res, g.nx)] = 1;
+      ++k.ground;
+    }
+  }
+}
+
+Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldStop& should_stop,
+                               TaskRunner* runner) {
   if (cloud.size() > max_points_) {
     return fail(ErrorCode::kCapacity, "csf: " + std::to_string(cloud.size()) +
                                           " points exceed the configured capacity of " +
@@ -190,22 +278,24 @@ Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldSt
   result.labels = std::span<const std::uint8_t>(labels_.data(), cloud.size());
   result.cloth = &cloth_;
 
+  TaskRunner in_order;
+  TaskRunner& tasks = runner != nullptr && runner->lanes() <= lanes_ ? *runner : in_order;
+  make_chunks(cloud.size(), tasks.lanes());
+  PassContext context{this, cloud, {}};
+  // Pass 1: the bounding box, the highest inverted point, every label non-ground.
+  tasks.run(chunk_count_, &Csf::bounds_task, &context);
   double lo_x = std::numeric_limits<double>::infinity(), lo_y = lo_x;
   double hi_x = -lo_x, hi_y = -lo_x;
-  float top = -std::numeric_limits<float>::infinity();  // highest inverted point
-  for (const Point3f& p : cloud) {
-    if (!finite(p)) {
-      ++stats.non_finite;
-      continue;
-    }
-    lo_x = std::min(lo_x, static_cast<double>(p.x_m));
-    hi_x = std::max(hi_x, static_cast<double>(p.x_m));
-    lo_y = std::min(lo_y, static_cast<double>(p.y_m));
-    hi_y = std::max(hi_y, static_cast<double>(p.y_m));
-    top = std::max(top, -p.z_m);
+  float top = -std::numeric_limits<float>::infinity();
+  for (std::size_t c = 0; c < chunk_count_; ++c) {
+    const Chunk& k = chunks_[c];
+    lo_x = std::min(lo_x, k.lo_x);
+    hi_x = std::max(hi_x, k.hi_x);
+    lo_y = std::min(lo_y, k.lo_y);
+    hi_y = std::max(hi_y, k.hi_y);
+    top = std::max(top, k.top);
+    stats.non_finite += k.non_finite;
   }
-  std::fill(labels_.begin(), labels_.begin() + static_cast<std::ptrdiff_t>(cloud.size()),
-            kLabelNonGround);
   cloth_.nx = cloth_.ny = 0;
   cloth_.height_m.clear();
   cloth_.ground_support.clear();
@@ -226,19 +316,24 @@ Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldSt
   }
   const std::size_t n_cells = static_cast<std::size_t>(cells);
   const double origin_x = lo_x - kMarginCells * res, origin_y = lo_y - kMarginCells * res;
-  const double inv_res = 1.0 / res;
-  const auto node_of = [&](const Point3f& p) {
-    const auto ix = static_cast<std::size_t>(std::lround((p.x_m - origin_x) * inv_res));
-    const auto iy = static_cast<std::size_t>(std::lround((p.y_m - origin_y) * inv_res));
-    return iy * nx + ix;
-  };
+  context.grid = Grid{origin_x, origin_y, 1.0 / res, nx, n_cells};
+  const std::size_t extra_lanes = tasks.lanes() - 1;
 
-  // Inverted height values: the highest inverted point at each node, then nearest-node filling.
-  std::fill_n(ihv_.begin(), n_cells, std::numeric_limits<float>::quiet_NaN());
-  for (const Point3f& p : cloud) {
-    if (!finite(p)) continue;
-    float& h = ihv_[node_of(p)];
-    if (std::isnan(h) || -p.z_m > h) h = -p.z_m;
+  // Pass 2, inverted height values: the highest inverted point at each node (each lane's own
+  // maxima, then the maxima of those), then nearest-node filling.
+  constexpr float kUnknown = std::numeric_limits<float>::quiet_NaN();
+  std::fill_n(ihv_.begin(), n_cells, kUnknown);
+  for (std::size_t l = 0; l < extra_lanes; ++l) {
+    std::fill_n(lane_ihv_.begin() + static_cast<std::ptrdiff_t>(l * max_cells_), n_cells, kUnknown);
+  }
+  tasks.run(chunk_count_, &Csf::heights_task, &context);
+  for (std::size_t l = 0; l < extra_lanes; ++l) {
+    const float* lane_ihv = lane_ihv_.data() + l * max_cells_;
+    for (std::size_t c = 0; c < n_cells; ++c) {
+      if (!std::isnan(lane_ihv[c]) && (std::isnan(ihv_[c]) || lane_ihv[c] > ihv_[c])) {
+        ihv_[c] = lane_ihv[c];
+      }
+    }
   }
   for (std::size_t c = 0; c < n_cells; ++c) {
     if (std::isnan(ihv_[c])) ++stats.filled_cells;
@@ -330,16 +425,17 @@ Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldSt
   cloth_.height_m.resize(n_cells);  // within the capacity reserved by configure()
   for (std::size_t c = 0; c < n_cells; ++c) cloth_.height_m[c] = -z_[c];
   cloth_.ground_support.assign(n_cells, std::uint8_t{0});  // within the reserved capacity
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Point3f& p = cloud[i];
-    if (!finite(p)) continue;
-    const auto h = cloth_.height_at(p.x_m, p.y_m);
-    if (h && std::abs(static_cast<double>(p.z_m) - *h) < config_.class_threshold_m) {
-      labels_[i] = kLabelGround;
-      cloth_.ground_support[node_of(p)] = 1;
-      ++stats.ground;
-    }
+  // Pass 3: the labels (each lane marks its own ground support, OR-ed afterwards).
+  for (std::size_t l = 0; l < extra_lanes; ++l) {
+    std::fill_n(lane_support_.begin() + static_cast<std::ptrdiff_t>(l * max_cells_), n_cells,
+                std::uint8_t{0});
   }
+  tasks.run(chunk_count_, &Csf::labels_task, &context);
+  for (std::size_t l = 0; l < extra_lanes; ++l) {
+    const std::uint8_t* lane_support = lane_support_.data() + l * max_cells_;
+    for (std::size_t c = 0; c < n_cells; ++c) cloth_.ground_support[c] |= lane_support[c];
+  }
+  for (std::size_t c = 0; c < chunk_count_; ++c) stats.ground += chunks_[c].ground;
   stats.non_ground = stats.input - stats.ground;
   return result;
 }

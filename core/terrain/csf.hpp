@@ -13,8 +13,11 @@
 // still-movable particles that hang within 0.3 m of their IHV next to fixed ones. Points within
 // class_threshold_m of the cloth are ground.
 //
-// configure() sizes every buffer (about 25 bytes per cloth cell plus 1 byte per point); process()
-// never allocates for inputs within capacity. The core never reads a clock: a caller-supplied
+// configure() sizes every buffer (about 25 bytes per cloth cell, 5 more per lane beyond the first,
+// plus 1 byte per point); process() never allocates for inputs within capacity. Its three passes
+// over the points (bounding box, inverted heights, labels) run as chunks on a TaskRunner when one
+// is given; each reduces what the chunks found with min, max, OR and sums, so the result is the
+// same on any number of lanes. The core never reads a clock: a caller-supplied
 // should_stop callable, polled every kStopPollIterations iterations, ends the simulation early.
 // Not thread-safe.
 #pragma once
@@ -27,6 +30,7 @@
 
 #include "core/base/buffer_bytes.hpp"
 #include "core/base/result.hpp"
+#include "core/base/task_runner.hpp"
 #include "core/base/types.hpp"
 #include "core/config.hpp"
 #include "core/terrain/terrain_grid.hpp"
@@ -76,8 +80,9 @@ class Csf {
 
   /// Sizes the buffers for clouds of up to `max_points` and cloths of up to `max_cells` cells
   /// (0: config.max_cloth_cells). kInvalidArgument for parameters out of their domain.
-  Status configure(std::size_t max_points, const TerrainConfig& config,
-                   std::uint32_t max_cells = 0);
+  /// `lanes`: the most lanes a runner given to process() may have (more: the passes run in order).
+  Status configure(std::size_t max_points, const TerrainConfig& config, std::uint32_t max_cells = 0,
+                   std::size_t lanes = 1);
 
   /// Cloth nodes (nx, ny) that a cloud with this XY extent needs at `resolution_m`.
   static std::uint64_t cells_needed(double extent_x_m, double extent_y_m, double resolution_m,
@@ -85,7 +90,9 @@ class Csf {
 
   /// Classifies `cloud`. kCapacity when it has more points than configured or its bounding box
   /// needs more cloth cells than configured (the message gives the box and the cells needed).
-  Result<CsfResult> process(std::span<const Point3f> cloud, const CsfShouldStop& should_stop = {});
+  /// `runner` (optional) runs the passes over the points.
+  Result<CsfResult> process(std::span<const Point3f> cloud, const CsfShouldStop& should_stop = {},
+                            TaskRunner* runner = nullptr);
 
   [[nodiscard]] const TerrainConfig& config() const noexcept { return config_; }
   /// Nodes of the largest cloth configure() sized for.
@@ -94,7 +101,7 @@ class Csf {
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
     return sylva::buffer_bytes_of(labels_, ihv_, z_, z_old_, movable_, column_nearest_,
                                   scratch_index_, scratch_bound_, cloth_.height_m,
-                                  cloth_.ground_support);
+                                  cloth_.ground_support, lane_ihv_, lane_support_);
   }
   /// The inverted height value of every cloth node after process() (row-major, like the cloth);
   /// for tests and diagnostics.
@@ -103,6 +110,31 @@ class Csf {
   }
 
  private:
+  /// What one chunk of a pass over the points found (reduced in chunk order).
+  struct Chunk {
+    std::size_t begin = 0, end = 0;
+    double lo_x = 0.0, hi_x = 0.0, lo_y = 0.0, hi_y = 0.0;
+    float top = 0.0f;
+    std::uint64_t non_finite = 0, ground = 0;
+  };
+  /// The cloth's placement, for the passes after the bounding box.
+  struct Grid {
+    double origin_x = 0.0, origin_y = 0.0, inv_res = 1.0;
+    std::uint32_t nx = 0;
+    std::size_t cells = 0;
+  };
+  struct PassContext {
+    Csf* self;
+    std::span<const Point3f> cloud;
+    Grid grid;
+  };
+  static constexpr std::size_t kChunksPerLane = 4;
+  static constexpr std::size_t kMaxLanes = 64;
+  static void bounds_task(void* context, std::size_t chunk, std::size_t lane);
+  static void heights_task(void* context, std::size_t chunk, std::size_t lane);
+  static void labels_task(void* context, std::size_t chunk, std::size_t lane);
+  /// Splits [0, points) into the chunks of a runner with `lanes` lanes.
+  void make_chunks(std::size_t points, std::size_t lanes);
   void fill_empty_cells(std::uint32_t nx, std::uint32_t ny);
   std::uint64_t smooth_slopes(std::uint32_t nx, std::uint32_t ny);
 
@@ -117,6 +149,11 @@ class Csf {
   std::vector<std::int32_t> column_nearest_;  ///< distance transform: nearest filled row per node
   std::vector<std::uint32_t> scratch_index_;  ///< envelope vertices, then the smoothing queue
   std::vector<float> scratch_bound_;          ///< envelope boundaries
+  std::size_t lanes_ = 1;
+  std::vector<float> lane_ihv_;             ///< per lane beyond the first: its own ihv_
+  std::vector<std::uint8_t> lane_support_;  ///< per lane beyond the first: ground support
+  std::vector<Chunk> chunks_;               ///< kChunksPerLane x lanes (at most)
+  std::size_t chunk_count_ = 0;
   TerrainGrid cloth_;
 };
 

@@ -2,6 +2,7 @@
 // against a brute-force oracle, the capacity guards, early stop and allocation freedom.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -338,6 +339,59 @@ TEST(Csf, ProcessDoesNotAllocate) {
   });
   EXPECT_EQ(allocations, 0u);
   EXPECT_GT(ground, 0u);
+}
+
+/// Runs the tasks backwards, each on another lane (single-threaded): any dependence of the
+/// result on chunk order or lane shows.
+class ReversedRunner final : public TaskRunner {
+ public:
+  [[nodiscard]] std::size_t lanes() const noexcept override { return 3; }
+  void run(std::size_t count, TaskFn fn, void* context) override {
+    for (std::size_t i = count; i-- > 0;) fn(context, i, (count - i) % 3);
+    tasks += count;
+  }
+  std::size_t tasks = 0;
+};
+
+TEST(Csf, ChunksOnAnyLaneGiveTheSequentialResult) {
+  std::vector<Point3f> pts;
+  std::vector<std::uint8_t> truth;
+  synthetic_scene(0.3, kSeed + 6, pts, truth);
+  pts.insert(pts.begin() + 7, Point3f{std::numeric_limits<float>::quiet_NaN(), 0, 0});
+  Csf sequential, lanes;
+  ASSERT_TRUE(sequential.configure(pts.size(), test_config()).ok());
+  ASSERT_TRUE(lanes.configure(pts.size(), test_config(), 0, 3).ok());
+  auto want = sequential.process(pts);
+  ASSERT_TRUE(want.ok());
+  ReversedRunner runner;
+  Result<CsfResult> got = fail(ErrorCode::kInternal, "not run");
+  const auto allocations =
+      alloc_guard::count_allocations([&] { got = lanes.process(pts, {}, &runner); });
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(runner.tasks, 3u * 12u);  // three passes of 4 chunks per lane
+  EXPECT_EQ(got->stats.ground, want->stats.ground);
+  EXPECT_EQ(got->stats.non_finite, 1u);
+  EXPECT_EQ(got->stats.iterations_run, want->stats.iterations_run);
+  EXPECT_TRUE(
+      std::equal(got->labels.begin(), got->labels.end(), want->labels.begin(), want->labels.end()));
+  const TerrainGrid& a = *got->cloth;
+  const TerrainGrid& b = *want->cloth;
+  ASSERT_EQ(a.nx, b.nx);
+  ASSERT_EQ(a.ny, b.ny);
+  EXPECT_EQ(a.origin_x_m, b.origin_x_m);
+  EXPECT_EQ(a.height_m, b.height_m);
+  EXPECT_EQ(a.ground_support, b.ground_support);
+  const auto ia = lanes.inverted_heights(), ib = sequential.inverted_heights();
+  ASSERT_EQ(ia.size(), ib.size());
+  for (std::size_t c = 0; c < ia.size(); ++c) {
+    EXPECT_TRUE(ia[c] == ib[c] || (std::isnan(ia[c]) && std::isnan(ib[c]))) << "node " << c;
+  }
+  // A runner with more lanes than configured is not used: the passes run in order.
+  ReversedRunner unused;
+  ASSERT_TRUE(sequential.process(pts, {}, &unused).ok());
+  EXPECT_EQ(unused.tasks, 0u);
+  EXPECT_FALSE(lanes.configure(pts.size(), test_config(), 0, 0).ok());
 }
 
 }  // namespace
