@@ -309,14 +309,8 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
           reach(config_.merge_distance_m, trees_[i].mean_radius_m, trees_[j].mean_radius_m)) {
         continue;
       }
-      for (StoredCluster& c : clusters_) {
-        if (c.tree_id == j) c.tree_id = i;
-      }
-      trees_[j].alive = false;
+      merge_into(i, j);
       if (i < tree_count) moved[i] = kRegrouped;
-      ++stats_.merges;
-      rebuild_lists();
-      update_position(i);
     }
   }
   std::uint32_t changed = 0;
@@ -340,6 +334,16 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
   }
   moved.clear();
   return changed;
+}
+
+void TreeManager::merge_into(std::uint32_t keep, std::uint32_t drop) {
+  for (StoredCluster& c : clusters_) {
+    if (c.tree_id == drop) c.tree_id = keep;
+  }
+  trees_[drop].alive = false;
+  ++stats_.merges;
+  rebuild_lists();
+  update_position(keep);
 }
 
 bool TreeManager::share_payload(std::uint32_t a, std::uint32_t b) const {
@@ -371,14 +375,8 @@ std::uint32_t TreeManager::merge_coinciding_stems(std::span<const FittedStem> st
         continue;
       }
       if (share_payload(i, j)) continue;
-      for (StoredCluster& c : clusters_) {
-        if (c.tree_id == j) c.tree_id = i;
-      }
-      trees_[j].alive = false;
+      merge_into(i, j);
       trees_[i].reconstructed = false;
-      rebuild_lists();
-      update_position(i);
-      ++stats_.merges;
       ++stats_.stem_merges;
       ++merged;
     }

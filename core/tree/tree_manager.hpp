@@ -123,7 +123,7 @@ class TreeManager {
   /// the other dies. Returns the number of merges. A pair realign() cannot see: the mean of each
   /// tree's cluster axes, placed by payloads whose poses disagree by decimetres, lies farther
   /// apart than merge_distance_m while the fitted stems (each slice aligned on its clusters'
-  /// circles) land within centimetres. Allocates nothing.
+  /// circles) land within a few decimetres. Allocates nothing.
   std::uint32_t merge_coinciding_stems(std::span<const FittedStem> stems);
   /// Whether one payload gave clusters to both trees.
   [[nodiscard]] bool share_payload(std::uint32_t a, std::uint32_t b) const;
@@ -216,6 +216,8 @@ class TreeManager {
   void attach(std::uint32_t cluster, std::uint32_t tree_id);
   void rebuild_lists();
   void update_position(std::uint32_t tree_id);
+  /// Tree `drop`'s clusters join tree `keep`; `drop` dies (counted in stats_.merges).
+  void merge_into(std::uint32_t keep, std::uint32_t drop);
   std::optional<std::uint32_t> payload_index(StampNs stamp_ns) const;
 
   TreeManagerConfig config_{};

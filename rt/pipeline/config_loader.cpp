@@ -491,7 +491,8 @@ const std::vector<Field>& schema() {
     s.push_back(boolean("reconstruction", "align_clusters_on_axis",
                         SYLVA_AT(method.reconstruction.align_clusters_on_axis),
                         "each cluster moves so its breast-height axis point lies on its tree's "
-                        "before the slices are cut (paper: false, per-slice alignment only)"));
+                        "axis point before the slices are cut (paper: false, per-slice "
+                        "alignment only)"));
     s.push_back(real("reconstruction", "max_lean_deg", SYLVA_AT(method.reconstruction.max_lean_deg),
                      0.0, 45.0,
                      "slice tracking follows the stem axis up to this lean (paper: 0, vertical "

@@ -605,9 +605,8 @@ void Mission::finish() {
   // point fell just outside its tree's reach).
   if (options_.realign_on_pose_graph) realign();
   reconstruct_ready(options_.reconstruct_all_at_end);
-  // Stems that coincide once fitted, then their merged trees fitted again (a merged stem may
-  // meet another one; each round merges at least one pair).
-  for (int round = 0; round < kMaxFinalMergeRounds && merge_coinciding_stems() > 0; ++round) {
+  // Stems that coincide once fitted, then their merged trees fitted again.
+  for (int round = 0; round < kMaxFinalStemMergeRounds && merge_coinciding_stems() > 0; ++round) {
     reconstruct_ready(options_.reconstruct_all_at_end);
   }
 }
@@ -616,14 +615,8 @@ std::uint32_t Mission::merge_coinciding_stems() {
   const std::span<const TreeRecord> trees = tree_manager_.trees();
   fitted_stems_.clear();
   for (std::size_t id = 0; id < trees.size() && id < results_.size(); ++id) {
-    const TreeResult& r = results_[id];
-    FittedStem stem;
-    // Only a current fit: a tree marked for reconstruction holds a result of clusters since moved.
-    stem.valid = trees[id].alive && trees[id].reconstructed && r.reconstructed && r.traits.has_dbh;
-    stem.x_m = r.traits.x_m;
-    stem.y_m = r.traits.y_m;
-    stem.dbh_m = r.traits.dbh_m;
-    if (!fitted_stems_.try_push_back(stem)) break;  // capacity max_trees: cannot be full
+    // Capacity max_trees: cannot be full.
+    if (!fitted_stems_.try_push_back(fitted_stem(trees[id], results_[id]))) break;
   }
   const std::uint32_t merged = tree_manager_.merge_coinciding_stems(fitted_stems_.span());
   if (merged == 0) return 0;

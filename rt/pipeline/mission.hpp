@@ -40,6 +40,17 @@ struct TreeResult {
   double coverage_deg = 0.0;
 };
 
+/// The fitted stem TreeManager::merge_coinciding_stems() compares for `tree`: valid only for a
+/// current fit (a tree marked for reconstruction holds a result of clusters since moved).
+[[nodiscard]] inline FittedStem fitted_stem(const TreeRecord& tree, const TreeResult& result) {
+  return {tree.alive && tree.reconstructed && result.reconstructed && result.traits.has_dbh,
+          result.traits.x_m, result.traits.y_m, result.traits.dbh_m};
+}
+/// At a mission's end (Mission::finish(), the store replay): at most this many rounds of "merge
+/// the stems that coincide once fitted, fit the merged trees again" (a merged stem may meet
+/// another one; each round merges at least one pair).
+inline constexpr int kMaxFinalStemMergeRounds = 4;
+
 /// Whether a tree goes into the tree list, and if not why.
 enum class TreeListing {
   kListed,
@@ -274,8 +285,7 @@ class Mission {
   std::vector<ReconstructionLane> lanes_;
   FixedVector<std::uint32_t> ready_trees_;  // a parallel pass's trees
   FixedVector<std::uint8_t> ready_ok_;
-  FixedVector<FittedStem> fitted_stems_;          // merge_coinciding_stems()'s view of the results
-  static constexpr int kMaxFinalMergeRounds = 4;  // finish(): merge, fit again, at most this often
+  FixedVector<FittedStem> fitted_stems_;  // merge_coinciding_stems()'s view of the results
   MissionDegradation degradation_{};
   // Poses: the SLAM keyframes of the latest update, extended by corrected odometry after them.
   std::vector<StampedPose> odometry_;

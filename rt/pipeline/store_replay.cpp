@@ -251,13 +251,9 @@ Status ReplayedMission::rebuild(const store::StoreContents& contents, const Sylv
   reconstruct_pending();
   // As Mission::finish(): stems that coincide once fitted merge, and are fitted again.
   std::vector<FittedStem> stems;
-  for (int round = 0; round < 4; ++round) {
+  for (int round = 0; round < kMaxFinalStemMergeRounds; ++round) {
     stems.assign(trees_.trees().size(), FittedStem{});
-    for (const TreeRecord& t : trees_.trees()) {
-      const TreeResult& r = results_[t.id];
-      stems[t.id] = {t.alive && t.reconstructed && r.reconstructed && r.traits.has_dbh,
-                     r.traits.x_m, r.traits.y_m, r.traits.dbh_m};
-    }
+    for (const TreeRecord& t : trees_.trees()) stems[t.id] = fitted_stem(t, results_[t.id]);
     if (trees_.merge_coinciding_stems(stems) == 0) break;
     for (const TreeRecord& t : trees_.trees()) {
       if (!t.alive) results_[t.id].reconstructed = false;

@@ -70,11 +70,14 @@ class TreeManagerTest : public ::testing::Test {
     ASSERT_TRUE(manager.add_payload(1 * kS, {}));
     ASSERT_TRUE(manager.add_payload(2 * kS, {}));
     for (const auto& [stamp, pose] : {std::pair{1 * kS, p1}, std::pair{2 * kS, p2}}) {
-      for (const auto& t : trees_xy) {
-        const auto pts = stem_points(t[0], t[1], 0.2, pose);
-        ASSERT_TRUE(manager.add_cluster(cluster_of(stamp, pts, t[0], t[1], pose), poses));
-      }
+      for (const auto& t : trees_xy)
+        ASSERT_NO_FATAL_FAILURE(add_stem(stamp, t[0], t[1], pose, poses));
     }
+  }
+  /// A cluster of the stem at (x, y), radius 0.2 m, seen from `sensor` by the payload at `stamp`.
+  void add_stem(StampNs stamp, double x, double y, const Pose& sensor, const PoseGraphView& poses) {
+    const auto pts = stem_points(x, y, 0.2, sensor);
+    ASSERT_TRUE(manager.add_cluster(cluster_of(stamp, pts, x, y, sensor), poses));
   }
   TreeManager manager;
   const double trees_xy[3][2] = {{5.0, 0.0}, {8.0, 3.0}, {6.0, -4.0}};
@@ -233,15 +236,11 @@ TEST_F(TreeManagerTest, FittedStemsThatCoincideMergeUnlessOnePayloadSawBoth) {
   const Pose p1 = at(0, 0), truth2 = at(2, 1), off2 = at(2.9, 1);
   PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, off2}, {3 * kS, p1}});
   for (StampNs s : {1 * kS, 2 * kS, 3 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
-  const auto a1 = stem_points(5, 0, 0.2, p1);
-  const auto a2 = stem_points(5, 0, 0.2, truth2);
-  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, a1, 5, 0, p1), poses));
-  ASSERT_TRUE(manager.add_cluster(cluster_of(2 * kS, a2, 5, 0, truth2), poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(1 * kS, 5, 0, p1, poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(2 * kS, 5, 0, truth2, poses));
   // Payload 3 sees two stems 0.8 m apart, side by side in one cloud.
-  const auto b = stem_points(10, 5, 0.2, p1);
-  const auto c = stem_points(10.8, 5, 0.2, p1);
-  ASSERT_TRUE(manager.add_cluster(cluster_of(3 * kS, b, 10, 5, p1), poses));
-  ASSERT_TRUE(manager.add_cluster(cluster_of(3 * kS, c, 10.8, 5, p1), poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(3 * kS, 10, 5, p1, poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(3 * kS, 10.8, 5, p1, poses));
   ASSERT_EQ(manager.alive_tree_count(), 4u);
   EXPECT_FALSE(manager.share_payload(0, 1));
   EXPECT_TRUE(manager.share_payload(2, 3));
@@ -281,10 +280,8 @@ TEST_F(TreeManagerTest, StemMergingOffAtZeroTolerance) {
   const Pose p1 = at(0, 0), truth2 = at(2, 1), off2 = at(2.9, 1);
   PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, off2}});
   for (StampNs s : {1 * kS, 2 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
-  const auto a1 = stem_points(5, 0, 0.2, p1);
-  const auto a2 = stem_points(5, 0, 0.2, truth2);
-  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, a1, 5, 0, p1), poses));
-  ASSERT_TRUE(manager.add_cluster(cluster_of(2 * kS, a2, 5, 0, truth2), poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(1 * kS, 5, 0, p1, poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(2 * kS, 5, 0, truth2, poses));
   const std::vector<FittedStem> stems{{true, 5.0, 0.0, 0.40}, {true, 5.0, 0.0, 0.40}};
   EXPECT_EQ(manager.merge_coinciding_stems(stems), 0u);
   EXPECT_EQ(manager.alive_tree_count(), 2u);
@@ -296,10 +293,8 @@ TEST_F(TreeManagerTest, AlignmentShiftPutsEachClustersAxisOnItsTree) {
   const Pose p1 = at(0, 0), truth2 = at(2, 1), off2 = at(2.4, 1);
   PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, off2}});
   for (StampNs s : {1 * kS, 2 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
-  const auto a1 = stem_points(5, 0, 0.2, p1);
-  const auto a2 = stem_points(5, 0, 0.2, truth2);
-  ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, a1, 5, 0, p1), poses));
-  ASSERT_TRUE(manager.add_cluster(cluster_of(2 * kS, a2, 5, 0, truth2), poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(1 * kS, 5, 0, p1, poses));
+  ASSERT_NO_FATAL_FAILURE(add_stem(2 * kS, 5, 0, truth2, poses));
   ASSERT_EQ(manager.alive_tree_count(), 1u);
   EXPECT_NEAR(manager.tree(0)->position_map.x_m, 5.2, 1e-3);
   const Point3d s0 = manager.cluster_alignment_shift(0);
@@ -309,7 +304,7 @@ TEST_F(TreeManagerTest, AlignmentShiftPutsEachClustersAxisOnItsTree) {
   EXPECT_NEAR(s0.y_m, 0.0, 1e-3);
   EXPECT_EQ(s0.z_m, 0.0);  // XY only: the terrain sets the heights
   // Shifted, both clusters' points ring the same axis.
-  FixedVector<Point3d> out(a1.size());
+  FixedVector<Point3d> out(stem_points(5, 0, 0.2, p1).size());
   for (std::uint32_t c = 0; c < 2; ++c) {
     ASSERT_TRUE(manager.cluster_points_map(c, poses, out, manager.cluster_alignment_shift(c)));
     double sx = 0, sy = 0;
