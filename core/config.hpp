@@ -99,6 +99,11 @@ struct SegmentationConfig {
   /// plots). A larger band is thinned evenly to this many points, and the points left out are
   /// counted and warned about. Not in the paper.
   std::uint32_t max_band_points = 1'000'000;
+  /// Not in the paper (1 = every band point, its behaviour): DBSCAN and the band cylinders take
+  /// every band_point_stride-th point of a band (payload order, which is voxel-key order); the
+  /// counts dbscan_min_points and min_cluster_points are for full density and are divided by
+  /// the stride. The Voronoi assignment, the axis points and the clusters keep every point.
+  std::int32_t band_point_stride = 1;
 };
 
 /// Sec. III-E, the Randomized Hough Transform.

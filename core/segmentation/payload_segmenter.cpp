@@ -58,6 +58,11 @@ Status check_config(const MethodConfig& config, std::size_t max_points) {
                 "segmentation.min_cluster_points: expected >= 1, found " +
                     std::to_string(s.min_cluster_points));
   }
+  if (s.band_point_stride < 1) {
+    return fail(ErrorCode::kInvalidArgument,
+                "segmentation.band_point_stride: expected >= 1, found " +
+                    std::to_string(s.band_point_stride));
+  }
   if (!(s.dbscan_eps_m > 0.0) || s.dbscan_min_points < 1) {
     return fail(ErrorCode::kInvalidArgument,
                 "segmentation.dbscan_eps_m/dbscan_min_points: expected > 0 and >= 1");
@@ -92,6 +97,11 @@ bool axes_agree(const CylinderCandidate& a, const CylinderCandidate& b,
   return std::hypot(pa.x_m - pb.x_m, pa.y_m - pb.y_m) <= tolerance;
 }
 
+/// A full-density point count at the band stride: divided by it, rounded up, at least 1.
+std::int32_t strided_count(std::int32_t count, const SegmentationConfig& seg) {
+  return std::max<std::int32_t>(1, (count + seg.band_point_stride - 1) / seg.band_point_stride);
+}
+
 }  // namespace
 
 Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_points,
@@ -120,7 +130,8 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   max_points_ = max_points;
   const SegmentationConfig& seg = config.segmentation;
   band_capacity_ = std::min<std::size_t>(max_points, seg.max_band_points);
-  dbscan_ = std::make_unique<Dbscan>(seg, band_capacity_);
+  dbscan_ = std::make_unique<Dbscan>(seg.dbscan_eps_m, strided_count(seg.dbscan_min_points, seg),
+                                     band_capacity_);
   const std::size_t slice_points = std::min(max_points, kMaxSlicePoints);
   band_fitter_ = std::make_unique<BandCylinderFitter>(seg, slice_points);
   fitter_ = make_circle_fitter(config.reconstruction.fitter, config.rht, slice_points);
@@ -146,8 +157,8 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
   cluster_point_count_ = 0;
   // Bands are disjoint in height and a cluster has at least max(min_cluster_points,
   // dbscan_min_points) points, which bounds the candidates of one payload.
-  const auto per_cluster =
-      static_cast<std::size_t>(std::max(seg.min_cluster_points, seg.dbscan_min_points));
+  const auto per_cluster = static_cast<std::size_t>(std::max(
+      strided_count(seg.min_cluster_points, seg), strided_count(seg.dbscan_min_points, seg)));
   const std::size_t max_candidates = max_points / per_cluster + 3;
   // A band's cluster sizes (at most one per band point), later one end per kept axis.
   offsets_.assign(std::max(band_capacity_, max_candidates), 0);
@@ -356,13 +367,15 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
     const auto lo = static_cast<float>(seg.band_low_m[b]);
     const auto hi = static_cast<float>(seg.band_high_m[b]);
     const auto in_band = [lo, hi](const Point3f& p) { return p.z_m >= lo && p.z_m <= hi; };
+    // Every band_point_stride-th band point (all of them by default).
+    const auto base_stride = static_cast<std::size_t>(seg.band_point_stride);
     std::size_t k = 0, in_band_count = 0;
     for (const Point3f& p : normalised) {
       if (!in_band(p)) continue;
-      if (k < band_capacity_) band_[k++] = p;
-      ++in_band_count;
+      if (in_band_count++ % base_stride == 0 && k < band_capacity_) band_[k++] = p;
     }
-    if (in_band_count > band_capacity_) {
+    const std::size_t wanted = (in_band_count + base_stride - 1) / base_stride;
+    if (wanted > band_capacity_) {
       // Over capacity: every stride-th band point instead, spread over the whole band (the first
       // band_capacity_ would be one end of the payload only).
       const std::size_t stride = (in_band_count + band_capacity_ - 1) / band_capacity_;
@@ -372,7 +385,7 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
         if (!in_band(p)) continue;
         if (seen++ % stride == 0) band_[k++] = p;
       }
-      stats.thinned_band_points += in_band_count - k;
+      stats.thinned_band_points += wanted - k;
     }
     stats.band_points[b] = in_band_count;
     if (k == 0) continue;
@@ -400,7 +413,7 @@ Result<SegmentationStats> PayloadSegmenter::process(std::span<const Point3f> poi
     for (std::size_t c = 0; c < n_clusters; ++c) {
       const std::uint32_t begin = c == 0 ? 0 : sizes[c - 1];
       const std::uint32_t count = sizes[c] - begin;
-      if (count < static_cast<std::uint32_t>(seg.min_cluster_points)) {
+      if (count < static_cast<std::uint32_t>(strided_count(seg.min_cluster_points, seg))) {
         ++stats.small_clusters;
         continue;
       }

@@ -397,6 +397,10 @@ const std::vector<Field>& schema() {
         integer("segmentation", "max_band_points", SYLVA_AT(method.segmentation.max_band_points),
                 1000, 100'000'000,
                 "capacity of one height band (DBSCAN); a larger band is thinned evenly, counted"));
+    s.push_back(integer("segmentation", "band_point_stride",
+                        SYLVA_AT(method.segmentation.band_point_stride), 1, 64,
+                        "DBSCAN and the band cylinders take every n-th band point, their point "
+                        "counts divided by n (paper: 1, every point)"));
     // [rht] Sec. III-E
     s.push_back(integer("rht", "iterations", SYLVA_AT(method.rht.iterations), 1, 1'000'000,
                         "triplets sampled per circle (paper: 500)"));

@@ -436,6 +436,39 @@ void expect_same_segmentation(const PayloadSegmenter& a, const PayloadSegmenter&
                          b.cluster_point_indices().begin(), b.cluster_point_indices().end()));
 }
 
+TEST(PayloadSegmenter, ABandPointStrideClustersEveryNthPointAndKeepsEveryStem) {
+  const SyntheticPayload& p = scene();
+  PayloadSegmenter full;
+  ASSERT_TRUE(full.configure(default_config(), p.points_sensor.size()).ok());
+  Result<SegmentationStats> whole = full.process(p.points_sensor, p.map_from_sensor);
+  ASSERT_TRUE(whole.ok());
+  const Evaluation reference = evaluate(p, full);
+  MethodConfig config = default_config();
+  config.segmentation.band_point_stride = 2;
+  PayloadSegmenter strided;
+  ASSERT_TRUE(strided.configure(config, p.points_sensor.size()).ok());
+  Result<SegmentationStats> r{SegmentationStats{}};
+  const std::uint64_t allocations = alloc_guard::count_allocations(
+      [&] { r = strided.process(p.points_sensor, p.map_from_sensor); });
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(allocations, 0u);
+  // The stride is by design: no band point counts as thinned, and the bands are the same.
+  EXPECT_EQ(r.value().thinned_band_points, 0u);
+  for (int b = 0; b < 3; ++b) EXPECT_EQ(r.value().band_points[b], whole.value().band_points[b]);
+  // Every stem the full bands found is found once, with (nearly) every point assigned as before:
+  // the assignment and the clusters keep every point.
+  const Evaluation e = evaluate(p, strided);
+  for (std::size_t s = 0; s < p.stems.size(); ++s) {
+    if (reference.matches_per_stem[s] == 1) {
+      EXPECT_EQ(e.matches_per_stem[s], 1) << "stem " << s;
+    }
+  }
+  EXPECT_GT(static_cast<double>(strided.cluster_points().size()),
+            0.95 * static_cast<double>(full.cluster_points().size()));
+  config.segmentation.band_point_stride = 0;
+  EXPECT_FALSE(strided.configure(config, 10).ok());
+}
+
 TEST(PayloadSegmenter, TasksInAnyOrderAndLaneGiveTheSequentialResult) {
   const SyntheticPayload& p = scene();
   PayloadSegmenter sequential;
