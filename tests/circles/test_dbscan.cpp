@@ -11,6 +11,7 @@
 #include "core/algo/circle_common.hpp"
 #include "core/algo/dbscan.hpp"
 #include "core/base/alloc_guard.hpp"
+#include "tests/unit/reversed_task_runner.hpp"
 
 namespace sylva {
 namespace {
@@ -140,17 +141,7 @@ TEST(Dbscan, EqualsBruteForceOracleOnRandomData) {
   EXPECT_GT(contested, 0u);
 }
 
-/// Runs the tasks last to first and claims three lanes: the chunks of the core-point test must
-/// not depend on the order they run in.
-class ReversedRunner final : public TaskRunner {
- public:
-  [[nodiscard]] std::size_t lanes() const noexcept override { return 3; }
-  void run(std::size_t count, TaskFn fn, void* context) override {
-    for (std::size_t i = count; i > 0; --i) fn(context, i - 1, (i - 1) % 3);
-    tasks += count;
-  }
-  std::size_t tasks = 0;
-};
+using ReversedRunner = test_support::ReversedTaskRunner;
 
 TEST(Dbscan, CorePointsFoundAsTasksGiveTheSameLabels) {
   for (std::uint64_t seed : {201u, 202u}) {

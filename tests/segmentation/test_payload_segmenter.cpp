@@ -14,6 +14,7 @@
 #include "core/geometry/pose_math.hpp"
 #include "core/segmentation/payload_segmenter.hpp"
 #include "tests/segmentation/synthetic_payload.hpp"
+#include "tests/unit/reversed_task_runner.hpp"
 
 namespace sylva {
 namespace {
@@ -407,17 +408,7 @@ TEST(PayloadSegmenter, ABandOverItsCapacityIsThinnedEvenlyAndCounted) {
   }
 }
 
-/// A runner that runs the tasks backwards, each on another lane: any dependence of the result on
-/// task order or lane shows.
-class ReversedRunner final : public TaskRunner {
- public:
-  [[nodiscard]] std::size_t lanes() const noexcept override { return 3; }
-  void run(std::size_t count, TaskFn fn, void* context) override {
-    for (std::size_t i = count; i-- > 0;) fn(context, i, (count - i) % 3);
-    tasks += count;
-  }
-  std::size_t tasks = 0;
-};
+using ReversedRunner = test_support::ReversedTaskRunner;
 
 void expect_same_segmentation(const PayloadSegmenter& a, const PayloadSegmenter& b) {
   ASSERT_EQ(a.clusters().size(), b.clusters().size());

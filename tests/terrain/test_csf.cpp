@@ -11,6 +11,7 @@
 
 #include "core/base/alloc_guard.hpp"
 #include "core/terrain/csf.hpp"
+#include "tests/unit/reversed_task_runner.hpp"
 
 namespace sylva {
 namespace {
@@ -341,17 +342,7 @@ TEST(Csf, ProcessDoesNotAllocate) {
   EXPECT_GT(ground, 0u);
 }
 
-/// Runs the tasks backwards, each on another lane (single-threaded): any dependence of the
-/// result on chunk order or lane shows.
-class ReversedRunner final : public TaskRunner {
- public:
-  [[nodiscard]] std::size_t lanes() const noexcept override { return 3; }
-  void run(std::size_t count, TaskFn fn, void* context) override {
-    for (std::size_t i = count; i-- > 0;) fn(context, i, (count - i) % 3);
-    tasks += count;
-  }
-  std::size_t tasks = 0;
-};
+using ReversedRunner = test_support::ReversedTaskRunner;
 
 TEST(Csf, ChunksOnAnyLaneGiveTheSequentialResult) {
   std::vector<Point3f> pts;
