@@ -402,7 +402,7 @@ Status encode_las_header(const LasPointsView& view, const std::string& target_na
   const bool with_ids = view.tree_ids.has_value();
   const std::uint32_t vlr_bytes =
       with_ids ? static_cast<std::uint32_t>(kVlrHeaderSize + kExtraBytesDescriptorSize) : 0;
-  const std::uint16_t record_length = static_cast<std::uint16_t>(30 + (with_ids ? 4 : 0));
+  const auto record_length = static_cast<std::uint16_t>(las_record_length(view));
   // Public header, LAS 1.4.
   store_fixed_string(out, "LASF", 4);
   store_le<std::uint16_t>(out, 0);  // file source id
