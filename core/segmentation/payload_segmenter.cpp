@@ -177,12 +177,15 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
 }
 
 std::uint64_t PayloadSegmenter::buffer_bytes() const noexcept {
+  std::uint64_t lane_slices_bytes = 0;
+  for (const FixedVector<Point2f>& slice : lane_slices_)
+    lane_slices_bytes += sylva::buffer_bytes(slice);
   return csf_.buffer_bytes() + (dbscan_ ? dbscan_->buffer_bytes() : 0) +
          buffer_bytes_of(work_, source_, band_, labels_, offsets_, cluster_points_,
                          cluster_indices_, normalised_of_, slice_, candidates_, support_,
                          kept_candidate_, kept_, kept_fitness_, clusters_, fit_tasks_, axis_tasks_,
                          assign_tasks_) +
-         axis_index_.buffer_bytes();
+         lane_slices_bytes + axis_index_.buffer_bytes();
 }
 
 void PayloadSegmenter::fit_task(void* self_ptr, std::size_t task, std::size_t lane) {

@@ -109,8 +109,8 @@ class PayloadSegmenter {
                                     TaskRunner* runner = nullptr);
 
   /// The bytes configure() sized (for the memory budget): the per-point buffers, CSF, DBSCAN
-  /// (both by their own capacities) and the bounded candidate lists. The circle and band fitters
-  /// (a few MB per lane) are not counted.
+  /// (both by their own capacities), the bounded candidate lists and every lane's slice buffer.
+  /// The circle and band fitters (a few MB per lane) are not counted.
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept;
 
   /// Nodes of the largest cloth (local terrain) configure() sized for.

@@ -316,7 +316,7 @@ Result<CsfResult> Csf::process(std::span<const Point3f> cloud, const CsfShouldSt
   }
   const std::size_t n_cells = static_cast<std::size_t>(cells);
   const double origin_x = lo_x - kMarginCells * res, origin_y = lo_y - kMarginCells * res;
-  context.grid = Grid{origin_x, origin_y, 1.0 / res, nx, n_cells};
+  context.grid = Grid{origin_x, origin_y, 1.0 / res, nx};
   const std::size_t extra_lanes = tasks.lanes() - 1;
 
   // Pass 2, inverted height values: the highest inverted point at each node (each lane's own

@@ -121,7 +121,6 @@ class Csf {
   struct Grid {
     double origin_x = 0.0, origin_y = 0.0, inv_res = 1.0;
     std::uint32_t nx = 0;
-    std::size_t cells = 0;
   };
   struct PassContext {
     Csf* self;

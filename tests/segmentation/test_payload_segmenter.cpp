@@ -13,6 +13,7 @@
 #include "core/base/alloc_guard.hpp"
 #include "core/geometry/pose_math.hpp"
 #include "core/segmentation/payload_segmenter.hpp"
+#include "core/terrain/csf.hpp"
 #include "tests/segmentation/synthetic_payload.hpp"
 #include "tests/unit/reversed_task_runner.hpp"
 
@@ -491,6 +492,23 @@ TEST(PayloadSegmenter, TasksInAnyOrderAndLaneGiveTheSequentialResult) {
   EXPECT_EQ(unused.tasks, 0u);
   expect_same_segmentation(one_lane, sequential);
   EXPECT_FALSE(one_lane.configure(default_config(), 10, 0).ok());
+}
+
+TEST(PayloadSegmenter, BufferBytesCountEveryLanesSliceBuffer) {
+  // Each lane beyond the first has its own slice buffer for the axis-point fits (besides its
+  // CSF buffers, counted by Csf itself), sized for min(max_points, kMaxSlicePoints) points.
+  const std::size_t max_points = 2 * PayloadSegmenter::kMaxSlicePoints;
+  const double max_extent_m = 5.0;
+  PayloadSegmenter one, three;
+  ASSERT_TRUE(one.configure(default_config(), max_points, 1, max_extent_m).ok());
+  ASSERT_TRUE(three.configure(default_config(), max_points, 3, max_extent_m).ok());
+  Csf csf_one, csf_three;
+  const std::uint32_t cells = static_cast<std::uint32_t>(one.max_cloth_nodes());
+  ASSERT_TRUE(csf_one.configure(max_points, default_config().terrain, cells, 1).ok());
+  ASSERT_TRUE(csf_three.configure(max_points, default_config().terrain, cells, 3).ok());
+  const std::uint64_t lane_slices = 2 * PayloadSegmenter::kMaxSlicePoints * sizeof(Point2f);
+  EXPECT_GE(three.buffer_bytes() - one.buffer_bytes(),
+            csf_three.buffer_bytes() - csf_one.buffer_bytes() + lane_slices);
 }
 
 TEST(PayloadSegmenter, LocalTerrainIsTheClothInTheGravityAlignedFrame) {
