@@ -200,7 +200,9 @@ struct TreeManagerConfig {
   /// Not in the paper: a cluster joins only a tree whose mean segmentation radius is within this
   /// factor of its own. A sapling or twig a metre from a stem (radius 3 cm against 20 cm) would
   /// otherwise join the stem's tree, pull its mean axis by decimetres, and make its payload look
-  /// as if it saw the tree and a duplicate apart. 0 = any radius (the paper).
+  /// as if it saw the tree and a duplicate apart. The same gate holds for the merge of two trees
+  /// after a realignment (a sapling's tree the loop closure brings beside a stem's stays apart).
+  /// 0 = any radius (the paper).
   double association_max_radius_ratio = 2.5;
   double merge_distance_m = 0.5;  ///< two trees closer than this (or overlapping) merge
   /// Not in the paper: two reconstructed trees whose breast-height circles lie within

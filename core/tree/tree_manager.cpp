@@ -309,6 +309,7 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
           reach(config_.merge_distance_m, trees_[i].mean_radius_m, trees_[j].mean_radius_m)) {
         continue;
       }
+      if (!radii_agree(trees_[i].mean_radius_m, trees_[j].mean_radius_m)) continue;
       merge_into(i, j);
       if (i < tree_count) moved[i] = kRegrouped;
     }

@@ -102,7 +102,8 @@ class TreeManager {
   /// Stores a cluster and associates it with the nearest tree (or a new one). Returns the tree id.
   Result<std::uint32_t> add_cluster(const ClusterInput& cluster, const PoseGraphView& poses);
 
-  /// Re-poses every cluster with `poses`, re-associates, merges duplicates. Returns the number of
+  /// Re-poses every cluster with `poses`, re-associates, merges duplicates (trees within
+  /// merge_distance_m whose mean radii agree as association requires). Returns the number of
   /// trees whose clusters changed (they need reconstruction again).
   /// follow_rigid_moves: a reconstructed tree that kept its clusters and whose clusters all moved
   /// by one translation (the shifts of their axis points and of points 10 m above them within

@@ -513,8 +513,9 @@ const std::vector<Field>& schema() {
                      "a cluster joins a tree this close"));
     s.push_back(real("tree_manager", "association_max_radius_ratio",
                      SYLVA_AT(method.tree_manager.association_max_radius_ratio), 0.0, 100.0,
-                     "a cluster joins only a tree whose mean radius is within this factor of its "
-                     "own (0: any radius, the paper)"));
+                     "a cluster joins, and after a realignment a tree merges with, only a tree "
+                     "whose mean radius is within this factor of its own (0: any radius, the "
+                     "paper)"));
     s.push_back(real("tree_manager", "merge_distance_m",
                      SYLVA_AT(method.tree_manager.merge_distance_m), 0.0, 10.0,
                      "trees closer than this after realignment merge"));

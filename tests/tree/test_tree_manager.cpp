@@ -348,6 +348,38 @@ TEST_F(TreeManagerTest, ASaplingBesideAStemDoesNotJoinItsTree) {
   EXPECT_NEAR(manager.tree(0)->position_map.x_m, 5.25, 1e-3);
 }
 
+TEST_F(TreeManagerTest, ALoopClosureDoesNotMergeASaplingIntoTheStemBesideIt) {
+  // A 3 cm sapling 0.3 m from a 20 cm stem, seen by a payload whose odometry put it 1.5 m off.
+  // Corrected, the two trees lie within merge_distance_m (0.5 m), but their radii disagree by
+  // more than association_max_radius_ratio: the same gate as a cluster's, so two trees stay.
+  const Pose truth2 = at(2, 1);
+  const auto stem = stem_points(5, 0, 0.2, at(0, 0));
+  const auto sapling = stem_points(5.3, 0, 0.03, truth2);
+  const auto run = [&](const TreeManagerConfig& config) {
+    ASSERT_TRUE(manager.configure(config, ReconstructionConfig{}, 20.0, small_capacity()));
+    PoseGraphView odometry(1, {{1 * kS, at(0, 0)}, {2 * kS, at(3.5, 1)}});
+    for (StampNs s : {1 * kS, 2 * kS}) ASSERT_TRUE(manager.add_payload(s, {}));
+    ASSERT_TRUE(manager.add_cluster(cluster_of(1 * kS, stem, 5, 0, at(0, 0)), odometry));
+    ClusterInput thin = cluster_of(2 * kS, sapling, 5.3, 0, truth2);
+    thin.radius_m = 0.03f;
+    ASSERT_TRUE(manager.add_cluster(thin, odometry));
+    ASSERT_EQ(manager.alive_tree_count(), 2u);
+    (void)manager.realign(PoseGraphView(2, {{1 * kS, at(0, 0)}, {2 * kS, truth2}}));
+  };
+  ASSERT_NO_FATAL_FAILURE(run(TreeManagerConfig{}));
+  EXPECT_EQ(manager.alive_tree_count(), 2u);
+  EXPECT_EQ(manager.stats().merges, 0u);
+  EXPECT_NEAR(manager.tree(0)->position_map.x_m, 5.0, 1e-3);
+  EXPECT_NEAR(manager.tree(1)->position_map.x_m, 5.3, 1e-3);
+
+  // With the gate off (the paper), they merge.
+  TreeManagerConfig any;
+  any.association_max_radius_ratio = 0.0;
+  ASSERT_NO_FATAL_FAILURE(run(any));
+  EXPECT_EQ(manager.alive_tree_count(), 1u);
+  EXPECT_EQ(manager.stats().merges, 1u);
+}
+
 TEST_F(TreeManagerTest, ClusterWithoutPoseIsRejectedAndCounted) {
   PoseGraphView poses(1, {{1 * kS, at(0, 0)}});
   ASSERT_TRUE(manager.add_payload(5 * kS, {}));
