@@ -126,9 +126,13 @@ void TreeManager::attach(std::uint32_t cluster, std::uint32_t tree_id) {
   StoredCluster& c = clusters_[cluster];
   c.tree_id = tree_id;
   c.next_in_tree = kNoIndex;
+  // A tree's list runs in cluster order and one payload's clusters are stored together, so a
+  // payload's clusters are adjacent in it: a new payload shows as a change from the last one.
   if (t.last_cluster == kNoIndex) {
     t.first_cluster = cluster;
+    ++t.payload_count;
   } else {
+    if (clusters_[t.last_cluster].payload_index != c.payload_index) ++t.payload_count;
     clusters_[t.last_cluster].next_in_tree = cluster;
   }
   t.last_cluster = cluster;
@@ -219,6 +223,7 @@ void TreeManager::rebuild_lists() {
   for (TreeRecord& t : trees_) {
     t.first_cluster = t.last_cluster = kNoIndex;
     t.cluster_count = 0;
+    t.payload_count = 0;
   }
   for (std::uint32_t c = 0; c < clusters_.size(); ++c) attach(c, clusters_[c].tree_id);
 }

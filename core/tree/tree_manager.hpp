@@ -43,6 +43,7 @@ struct TreeRecord {
   Point3d position_map{};      ///< mean axis point of its clusters, map frame
   double mean_radius_m = 0.0;  ///< mean of its clusters' segmentation radii
   std::uint32_t cluster_count = 0;
+  std::uint32_t payload_count = 0;         ///< distinct payloads among its clusters
   std::uint32_t first_cluster = kNoIndex;  ///< head of its cluster list
   std::uint32_t last_cluster = kNoIndex;
   std::uint32_t clusters_at_reconstruction = 0;  ///< cluster_count when last reconstructed
@@ -133,6 +134,10 @@ class TreeManager {
   [[nodiscard]] std::span<const RigidMove> rigid_moves() const { return rigid_moves_.span(); }
 
   [[nodiscard]] std::span<const TreeRecord> trees() const { return trees_.span(); }
+  /// Payloads add_payload() registered.
+  [[nodiscard]] std::uint32_t payload_count() const {
+    return static_cast<std::uint32_t>(payloads_.size());
+  }
   [[nodiscard]] const TreeRecord* tree(std::uint32_t id) const;
   [[nodiscard]] std::uint32_t alive_tree_count() const;
   [[nodiscard]] const TreeManagerStats& stats() const { return stats_; }

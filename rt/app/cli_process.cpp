@@ -30,7 +30,8 @@ struct ProcessArgs {
 };
 
 void print_summary(const Mission& mission, double seconds) {
-  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0, below_caliper = 0, saplings = 0;
+  std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0, below_caliper = 0, saplings = 0,
+                few_payloads = 0;
   double dbh_sum = 0;
   for (const TreeRecord& t : mission.trees().trees()) {
     if (!t.alive) continue;
@@ -42,6 +43,9 @@ void print_summary(const Mission& mission, double seconds) {
         continue;
       case TreeListing::kSapling:
         ++saplings;
+        continue;
+      case TreeListing::kTooFewPayloads:
+        ++few_payloads;
         continue;
     }
     ++alive;
@@ -57,10 +61,10 @@ void print_summary(const Mission& mission, double seconds) {
   std::printf(
       "sylva process: %llu payloads, %llu clusters, %u trees (%u reconstructed, %u with DBH, mean "
       "DBH %.3f m) in %.1f s; not listed: %u thinner stems below the caliper limit, %u short "
-      "thin stems (saplings)\n",
+      "thin stems (saplings), %u seen by fewer than reconstruction.min_listed_payloads payloads\n",
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
       alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, below_caliper,
-      saplings);
+      saplings, few_payloads);
   const TreeManagerStats& tm = mission.trees().stats();
   std::printf(
       "  tree database: %llu of %llu cluster points stored (tree_manager.max_cluster_points); "

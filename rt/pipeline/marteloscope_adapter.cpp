@@ -120,7 +120,9 @@ std::optional<exports::ExportTree> export_tree(const MissionState& state, const 
   const TerrainGrid& grid = *state.terrain;
   const TreeResult* r = t.id < state.results->size() ? &(*state.results)[t.id] : nullptr;
   const bool ok = r != nullptr && r->reconstructed;
-  if (!listed_in_tree_list(t, r, config.method.reconstruction)) return std::nullopt;
+  if (!listed_in_tree_list(t, r, config.method.reconstruction, state.trees->payload_count())) {
+    return std::nullopt;
+  }
   exports::ExportTree e;
   e.id = t.id;
   e.reconstructed = ok;

@@ -662,7 +662,7 @@ Status Mission::resume(const store::StoreContents& contents, StampNs resume_afte
 }
 
 TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
-                         const ReconstructionConfig& config) {
+                         const ReconstructionConfig& config, std::uint32_t mission_payloads) {
   // The caliper reads the measured DBH. The segmentation radius (one payload's two-circle
   // cylinder, at least segmentation.min_radius_m) is the estimate only of a tree without one: a
   // sapling's few centimetres read as a 10 to 15 cm cylinder there, so it must not overrule the
@@ -681,12 +681,16 @@ TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
       result->traits.stem_height_m < config.sapling_max_stem_height_m) {
     return TreeListing::kSapling;
   }
+  const auto min_payloads = static_cast<std::uint32_t>(std::max(1, config.min_listed_payloads));
+  if (mission_payloads >= min_payloads && tree.payload_count < min_payloads) {
+    return TreeListing::kTooFewPayloads;
+  }
   return TreeListing::kListed;
 }
 
 TreeListing Mission::listing(const TreeRecord& tree) const {
   const TreeResult* result = tree.id < results_.size() ? &results_[tree.id] : nullptr;
-  return tree_listing(tree, result, config_.method.reconstruction);
+  return tree_listing(tree, result, config_.method.reconstruction, tree_manager_.payload_count());
 }
 
 Status Mission::write_timings(const std::string& directory) const {

@@ -54,22 +54,27 @@ inline constexpr int kMaxFinalStemMergeRounds = 4;
 /// Whether a tree goes into the tree list, and if not why.
 enum class TreeListing {
   kListed,
-  kBelowCaliper,  ///< DBH estimate below reconstruction.min_listed_dbh_m
-  kSapling,       ///< reconstructed, thinner than sapling_max_dbh_m, its stem stack ending
-                  ///< below sapling_max_stem_height_m
+  kBelowCaliper,    ///< DBH estimate below reconstruction.min_listed_dbh_m
+  kSapling,         ///< reconstructed, thinner than sapling_max_dbh_m, its stem stack ending
+                    ///< below sapling_max_stem_height_m
+  kTooFewPayloads,  ///< clusters from fewer than min_listed_payloads payloads
 };
 
 /// The tree list's rules. The caliper limit: the tree's DBH estimate (the reconstructed DBH when
 /// `result` has one, else twice its mean segmentation radius) must reach
 /// reconstruction.min_listed_dbh_m. The sapling rule, only for a reconstructed tree (one with a
 /// stem stack): a DBH estimate below reconstruction.sapling_max_dbh_m with a stack that ends
-/// below reconstruction.sapling_max_stem_height_m is a sapling. The one place of the rules (the
-/// mission, the exports and `sylva process`'s summary all ask it).
+/// below reconstruction.sapling_max_stem_height_m is a sapling. The payload rule: in a mission
+/// of `mission_payloads` >= reconstruction.min_listed_payloads payloads, the tree's clusters must
+/// come from at least that many. The one place of the rules (the mission, the exports and `sylva
+/// process`'s summary all ask it).
 [[nodiscard]] TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
-                                       const ReconstructionConfig& config);
+                                       const ReconstructionConfig& config,
+                                       std::uint32_t mission_payloads);
 [[nodiscard]] inline bool listed_in_tree_list(const TreeRecord& tree, const TreeResult* result,
-                                              const ReconstructionConfig& config) {
-  return tree_listing(tree, result, config) == TreeListing::kListed;
+                                              const ReconstructionConfig& config,
+                                              std::uint32_t mission_payloads) {
+  return tree_listing(tree, result, config, mission_payloads) == TreeListing::kListed;
 }
 
 /// Wall time of one payload's stages, milliseconds.

@@ -25,11 +25,11 @@ TEST(CaliperLimit, TheReconstructedDbhDecidesOverTheSegmentationRadius) {
   TreeRecord sapling;
   sapling.mean_radius_m = 0.06;  // a thin stem's segmentation cylinder: 12 cm
   const TreeResult thin = reconstructed_with_dbh(0.055);
-  EXPECT_FALSE(listed_in_tree_list(sapling, &thin, config));
+  EXPECT_FALSE(listed_in_tree_list(sapling, &thin, config, 1));
   const TreeResult thick = reconstructed_with_dbh(0.20);
   TreeRecord small_cylinder;
   small_cylinder.mean_radius_m = 0.03;
-  EXPECT_TRUE(listed_in_tree_list(small_cylinder, &thick, config));
+  EXPECT_TRUE(listed_in_tree_list(small_cylinder, &thick, config, 1));
 }
 
 TEST(CaliperLimit, WithoutAMeasuredDbhTheSegmentationRadiusStandsIn) {
@@ -37,16 +37,16 @@ TEST(CaliperLimit, WithoutAMeasuredDbhTheSegmentationRadiusStandsIn) {
   config.min_listed_dbh_m = 0.08;
   TreeRecord tree;
   tree.mean_radius_m = 0.05;
-  EXPECT_TRUE(listed_in_tree_list(tree, nullptr, config));
+  EXPECT_TRUE(listed_in_tree_list(tree, nullptr, config, 1));
   TreeResult no_dbh;
   no_dbh.reconstructed = true;        // a stack whose breast height was not reached
   no_dbh.traits.stem_height_m = 8.0;  // (tall enough for the sapling rule)
-  EXPECT_TRUE(listed_in_tree_list(tree, &no_dbh, config));
+  EXPECT_TRUE(listed_in_tree_list(tree, &no_dbh, config, 1));
   TreeResult not_yet = reconstructed_with_dbh(0.02);
   not_yet.reconstructed = false;  // a stale result does not count
-  EXPECT_TRUE(listed_in_tree_list(tree, &not_yet, config));
+  EXPECT_TRUE(listed_in_tree_list(tree, &not_yet, config, 1));
   tree.mean_radius_m = 0.035;
-  EXPECT_FALSE(listed_in_tree_list(tree, nullptr, config));
+  EXPECT_FALSE(listed_in_tree_list(tree, nullptr, config, 1));
 }
 
 TEST(SaplingRule, AThinStemEndingLowIsASapling) {
@@ -58,51 +58,76 @@ TEST(SaplingRule, AThinStemEndingLowIsASapling) {
   tree.mean_radius_m = 0.06;
   // A sapling smeared to 12 cm whose stem ends at its top, 3.3 m up.
   const TreeResult sapling = reconstructed_with_dbh(0.12, 3.3);
-  EXPECT_EQ(tree_listing(tree, &sapling, config), TreeListing::kSapling);
-  EXPECT_FALSE(listed_in_tree_list(tree, &sapling, config));
+  EXPECT_EQ(tree_listing(tree, &sapling, config, 1), TreeListing::kSapling);
+  EXPECT_FALSE(listed_in_tree_list(tree, &sapling, config, 1));
   // The same width tracked to 9 m is a tree; a 30 cm stub ending at 3.3 m too.
   const TreeResult tall = reconstructed_with_dbh(0.12, 9.0);
-  EXPECT_EQ(tree_listing(tree, &tall, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &tall, config, 1), TreeListing::kListed);
   const TreeResult stub = reconstructed_with_dbh(0.30, 3.3);
-  EXPECT_EQ(tree_listing(tree, &stub, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &stub, config, 1), TreeListing::kListed);
   // Below the caliper the caliper is the reason.
   const TreeResult thin = reconstructed_with_dbh(0.05, 3.3);
-  EXPECT_EQ(tree_listing(tree, &thin, config), TreeListing::kBelowCaliper);
+  EXPECT_EQ(tree_listing(tree, &thin, config, 1), TreeListing::kBelowCaliper);
   // A stack that missed breast height: the segmentation radius is the DBH estimate (12 cm), the
   // stack's height still counts.
   TreeResult no_dbh;
   no_dbh.reconstructed = true;
   no_dbh.traits.stem_height_m = 2.3;
-  EXPECT_EQ(tree_listing(tree, &no_dbh, config), TreeListing::kSapling);
+  EXPECT_EQ(tree_listing(tree, &no_dbh, config, 1), TreeListing::kSapling);
   no_dbh.traits.stem_height_m = 7.0;
-  EXPECT_EQ(tree_listing(tree, &no_dbh, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &no_dbh, config, 1), TreeListing::kListed);
   // Not reconstructed (no stack, or a stale one): no stem height to read, the tree stays listed.
-  EXPECT_EQ(tree_listing(tree, nullptr, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, nullptr, config, 1), TreeListing::kListed);
   TreeResult stale = reconstructed_with_dbh(0.12, 3.3);
   stale.reconstructed = false;
-  EXPECT_EQ(tree_listing(tree, &stale, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &stale, config, 1), TreeListing::kListed);
   // Both thresholds are strict: 20 cm exactly, or a stack ending at 5 m exactly, is a tree.
   const TreeResult at_dbh = reconstructed_with_dbh(0.20, 3.3);
-  EXPECT_EQ(tree_listing(tree, &at_dbh, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &at_dbh, config, 1), TreeListing::kListed);
   const TreeResult at_height = reconstructed_with_dbh(0.12, 5.0);
-  EXPECT_EQ(tree_listing(tree, &at_height, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &at_height, config, 1), TreeListing::kListed);
   // A NaN DBH estimate is not listed (as before the sapling rule); a NaN stem height is no
   // sapling.
   TreeRecord nan_radius;
   nan_radius.mean_radius_m = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(tree_listing(nan_radius, nullptr, config), TreeListing::kBelowCaliper);
+  EXPECT_EQ(tree_listing(nan_radius, nullptr, config, 1), TreeListing::kBelowCaliper);
   config.min_listed_dbh_m = 0.0;
-  EXPECT_EQ(tree_listing(nan_radius, nullptr, config), TreeListing::kBelowCaliper);
+  EXPECT_EQ(tree_listing(nan_radius, nullptr, config, 1), TreeListing::kBelowCaliper);
   config.min_listed_dbh_m = 0.08;
   const TreeResult nan_height =
       reconstructed_with_dbh(0.12, std::numeric_limits<double>::quiet_NaN());
-  EXPECT_EQ(tree_listing(tree, &nan_height, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &nan_height, config, 1), TreeListing::kListed);
   // Either threshold at 0 disables the rule.
   config.sapling_max_stem_height_m = 0.0;
-  EXPECT_EQ(tree_listing(tree, &sapling, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &sapling, config, 1), TreeListing::kListed);
   config.sapling_max_stem_height_m = 5.0;
   config.sapling_max_dbh_m = 0.0;
-  EXPECT_EQ(tree_listing(tree, &sapling, config), TreeListing::kListed);
+  EXPECT_EQ(tree_listing(tree, &sapling, config, 1), TreeListing::kListed);
+}
+
+TEST(PayloadRule, ATreeSeenByOnePayloadOfManyIsNotListed) {
+  ReconstructionConfig config;
+  ASSERT_EQ(config.min_listed_payloads, 2);
+  const TreeResult stem = reconstructed_with_dbh(0.30);
+  TreeRecord once;
+  once.mean_radius_m = 0.15;
+  once.payload_count = 1;
+  EXPECT_EQ(tree_listing(once, &stem, config, 19), TreeListing::kTooFewPayloads);
+  EXPECT_EQ(tree_listing(once, nullptr, config, 2), TreeListing::kTooFewPayloads);
+  // A single-payload mission (a static scan) cannot see a tree twice: every tree is listed.
+  EXPECT_EQ(tree_listing(once, &stem, config, 1), TreeListing::kListed);
+  TreeRecord twice = once;
+  twice.payload_count = 2;
+  EXPECT_EQ(tree_listing(twice, &stem, config, 19), TreeListing::kListed);
+  // The caliper limit is read first.
+  const TreeResult thin = reconstructed_with_dbh(0.05);
+  EXPECT_EQ(tree_listing(once, &thin, config, 19), TreeListing::kBelowCaliper);
+  // 1: every tree (the paper); more payloads are asked of every tree in a longer mission.
+  config.min_listed_payloads = 1;
+  EXPECT_EQ(tree_listing(once, &stem, config, 19), TreeListing::kListed);
+  config.min_listed_payloads = 3;
+  EXPECT_EQ(tree_listing(twice, &stem, config, 19), TreeListing::kTooFewPayloads);
+  EXPECT_EQ(tree_listing(twice, &stem, config, 2), TreeListing::kListed);
 }
 
 }  // namespace

@@ -95,6 +95,25 @@ TEST_F(TreeManagerTest, TwoPayloadsOfTheSameTreesMakeThreeTrees) {
   EXPECT_NEAR(manager.trees()[1].position_map.y_m, 3.0, 1e-3);
 }
 
+TEST_F(TreeManagerTest, PayloadCountIsTheDistinctPayloadsOfATreesClusters) {
+  const Pose p1 = at(0, 0), p2 = at(2, 1, 0.3);
+  PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, p2}});
+  see_the_trees_from(p1, p2, poses);
+  EXPECT_EQ(manager.payload_count(), 2u);
+  for (const TreeRecord& t : manager.trees()) EXPECT_EQ(t.payload_count, 2u);
+  // A second cluster of the first tree from payload 2 adds a cluster, not a payload; a third
+  // payload adds one.
+  ASSERT_NO_FATAL_FAILURE(add_stem(2 * kS, 5.05, 0.0, p2, poses));
+  EXPECT_EQ(manager.tree(0)->cluster_count, 3u);
+  EXPECT_EQ(manager.tree(0)->payload_count, 2u);
+  ASSERT_TRUE(manager.add_payload(3 * kS, {}));
+  PoseGraphView three(1, {{1 * kS, p1}, {2 * kS, p2}, {3 * kS, p1}});
+  ASSERT_NO_FATAL_FAILURE(add_stem(3 * kS, 5.0, 0.0, p1, three));
+  EXPECT_EQ(manager.tree(0)->payload_count, 3u);
+  EXPECT_EQ(manager.tree(1)->payload_count, 2u);
+  EXPECT_EQ(manager.payload_count(), 3u);
+}
+
 TEST_F(TreeManagerTest, StoredPointsRoundTripWithinHalfAQuantum) {
   const Pose p = at(1, 2, 0.5);
   PoseGraphView poses(1, {{1 * kS, p}});
@@ -144,6 +163,7 @@ TEST_F(TreeManagerTest, LoopClosureRealignsAndMergesDuplicates) {
   for (const TreeRecord& t : manager.trees()) {
     if (!t.alive) continue;
     EXPECT_EQ(t.cluster_count, 2u);
+    EXPECT_EQ(t.payload_count, 2u);  // the merged trees' payloads
     bool near_truth = false;
     for (const auto& xy : trees_xy) {
       near_truth =
