@@ -150,9 +150,9 @@ struct ReconstructionConfig {
   /// Not in the paper: in a mission of at least this many payloads, a tree needs clusters from
   /// this many of them to be listed (it is counted, not listed, until then). A payload covers
   /// 20 m of path and sees 20 m around it, so a stem in the plot is seen by several; what one
-  /// payload alone saw is mostly a circle fitted near a sapling or a tree far outside the walk
-  /// (docs/RESULTS_LOG.md, "Trees seen by one payload"). A single-payload mission (a static
-  /// scan) lists every tree. 1 lists every tree (the paper).
+  /// payload alone saw is mostly a circle fitted near a sapling (docs/RESULTS_LOG.md, "Trees
+  /// seen by one payload"). A single-payload mission (a static scan) lists every tree. 1 lists
+  /// every tree (the paper).
   std::int32_t min_listed_payloads = 2;
   CircleFitterKind fitter = CircleFitterKind::kRht;
   double canopy_min_height_m = 2.0;             ///< above the global terrain
