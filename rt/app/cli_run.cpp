@@ -526,6 +526,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
   j << "]},\n  \"queues\": {\"event_ring_high_water\": " << r.event_ring_high_water
     << ", \"event_ring_slots\": " << Runtime::kEventRingSlots
     << ", \"scan_slots_high_water\": " << r.scan_slots_high_water
+    << ", \"scan_slots_used\": " << r.scan_slots_used
     << ", \"scan_slots\": " << config.runtime.memory.scan_slots
     << ", \"pending_scans_high_water\": " << r.pending_scans_high_water << "},\n  \"latency\": {"
     << "\n    \"ingest_batch\": " << latency_json(r.ingest_batch)
@@ -586,7 +587,8 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
     << r.scans_dropped_by_ladder << " scans / " << r.payloads_dropped << " payloads by the ladder ("
     << r.overflow_drops << " slot-overflow drops). Queue high-water: event ring "
     << r.event_ring_high_water << "/" << Runtime::kEventRingSlots << ", scan slots "
-    << r.scan_slots_high_water << ". Steady-state "
+    << r.scan_slots_high_water << " (" << r.scan_slots_used
+    << " distinct slots ever filled). Steady-state "
     << "allocations: ingest " << r.ingest_allocations << ", mission thread "
     << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)")
     << ", its helper threads " << r.helper_allocations << " (and " << r.embree_allocations

@@ -100,6 +100,9 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
   if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
   rings_ = std::make_unique<Rings>();
   scan_slots_ = std::vector<ScanSlot>(m.scan_slots);
+  free_stack_ = std::vector<std::uint32_t>(m.scan_slots);
+  free_stack_size_ = 0;
+  slot_used_ = std::vector<bool>(m.scan_slots, false);
   for (std::uint32_t i = 0; i < m.scan_slots; ++i) {
     scan_slots_[i].points.allocate(m.max_points_per_scan);
     if (m.lock_memory) {  // pre-fault: construct every point once so the pages are resident
@@ -191,10 +194,23 @@ void Runtime::ingest_main() {
         std::max(report_.event_ring_high_water, rings.events.size_approx());
     return true;
   };
+  // Free slots come back in the order they were freed; ingest stacks them and takes the most
+  // recently freed, so the slots in use cycle through as few slots as the queue ever needed
+  // (their pages resident) instead of through all of them in turn.
   const auto take_slot = [&](std::uint32_t& slot) {
-    while (!rings.free_scans.try_pop(slot)) {
+    for (;;) {
+      std::uint32_t freed = 0;
+      while (free_stack_size_ < free_stack_.size() && rings.free_scans.try_pop(freed)) {
+        free_stack_[free_stack_size_++] = freed;
+      }
+      if (free_stack_size_ > 0) break;
       if (!options_.lockstep || stop_requested_.load(std::memory_order_acquire)) return false;
       idle_pause();
+    }
+    slot = free_stack_[--free_stack_size_];
+    if (!slot_used_[slot]) {
+      slot_used_[slot] = true;
+      ++report_.scan_slots_used;
     }
     return true;
   };
@@ -490,8 +506,10 @@ void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
       observe_payloads(origin_ns);
     }
   }
-  slots_in_use_.fetch_sub(1, std::memory_order_relaxed);
+  // Back to ingest first, then out of the count: a slot ingest cannot see yet still counts as
+  // in use, so the distinct slots ingest ever took never exceed the high-water mark.
   (void)rings_->free_scans.try_push(slot);  // never full: it holds at most scan_slots indices
+  slots_in_use_.fetch_sub(1, std::memory_order_relaxed);
 }
 
 void Runtime::release_scans(bool all) {

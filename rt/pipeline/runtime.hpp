@@ -100,6 +100,9 @@ struct RunReport {
   // Queues.
   std::size_t event_ring_high_water = 0;
   std::size_t scan_slots_high_water = 0;  ///< scan slots in use at once
+  /// Distinct scan slots ingest ever filled (their pages resident); at most the high-water mark,
+  /// as free slots are reused most recently freed first.
+  std::size_t scan_slots_used = 0;
   std::size_t pending_scans_high_water = 0;
   // Latencies (ms).
   rt::LatencySummary ingest_batch;  ///< decode + assemble one receive() batch
@@ -217,6 +220,10 @@ class Runtime {
   std::vector<hal::PacketSlot> packets_;
   std::vector<StampedPose> odometry_batch_;
   std::vector<StampedPose> graph_scratch_;
+  // Ingest thread state: free scan slots, most recently freed on top (see take_slot).
+  std::vector<std::uint32_t> free_stack_;
+  std::size_t free_stack_size_ = 0;
+  std::vector<bool> slot_used_;  // per scan slot: ingest has taken it at least once
   // Mission thread state.
   std::vector<std::uint32_t> pending_;   // scan slots waiting for odometry (a FIFO)
   std::vector<StampNs> pending_origin_;  // per scan slot: when its latency starts

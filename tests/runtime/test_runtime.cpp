@@ -293,6 +293,7 @@ TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   EXPECT_EQ(runtime.mission().counters().pose_graph_updates, 3U);  // at 0, 1 and 2 s
   EXPECT_EQ(r.highest_level, DegradeLevel::kNormal);
   EXPECT_LE(r.scan_slots_high_water, 16U);
+  EXPECT_LE(r.scan_slots_used, r.scan_slots_high_water);
   EXPECT_TRUE(r.allocation_hooks);
   // The hot path: decoding packets and assembling revolutions into the scan slots.
   EXPECT_EQ(r.ingest_allocations, 0U);

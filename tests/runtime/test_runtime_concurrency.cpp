@@ -74,6 +74,25 @@ TEST(RuntimeConcurrency, RealTimeNeverBlocksAndAccountsForEveryScan) {
   EXPECT_EQ(runtime.mission().counters().scans, r.scans_fed);
 }
 
+TEST(RuntimeConcurrency, IngestReusesTheMostRecentlyFreedScanSlots) {
+  // Many slots, a short queue: taking the free slots in the order they were freed would cycle
+  // through one slot per scan (min(scans, 64) of them resident); most recently freed first
+  // never fills more distinct slots than were in use at once.
+  SylvaConfig config = small_config();
+  config.runtime.memory.scan_slots = 64;
+  hal::SteadyClock clock;
+  test::SyntheticSource source(20, &clock, 20.0);
+  Runtime runtime;
+  ASSERT_TRUE(runtime.configure(config, {}, source, source, clock));
+  ASSERT_TRUE(runtime.start());
+  ASSERT_TRUE(runtime.join());
+  const RunReport& r = runtime.report();
+  ASSERT_GE(r.scans, 19U);
+  EXPECT_GE(r.scan_slots_used, 1U);
+  EXPECT_LE(r.scan_slots_used, r.scan_slots_high_water);
+  EXPECT_LT(r.scan_slots_used, r.scans);
+}
+
 TEST(RuntimeConcurrency, StopRequestEndsTheMissionCleanly) {
   test::SyntheticSource source(100'000);  // far longer than the test waits
   hal::SteadyClock clock;
