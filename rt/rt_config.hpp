@@ -23,7 +23,7 @@ struct SchedulerConfig {
   double degrade_at_fraction =
       0.7;  ///< start degrading when a payload's projected time passes this share
   std::int32_t degraded_rht_iterations = 150;
-  std::uint32_t payload_queue_depth = 4;
+  std::uint32_t payload_queue_depth = 2;  ///< payload slots: accumulator -> mission thread
   double recover_below_fraction =
       0.35;  ///< step back down the ladder when a payload took less than this share
   /// Threads a payload's segmentation runs its independent work on (the band-cylinder fits, the

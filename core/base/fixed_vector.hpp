@@ -125,17 +125,20 @@ class FixedVector {
   /// Bytes of storage held (for memory-budget accounting).
   [[nodiscard]] std::size_t storage_bytes() const noexcept { return capacity_ * sizeof(T); }
 
+  /// Exchanges storage, size and capacity with `other` (hands a filled buffer over; no
+  /// allocation, no copy).
+  void swap(FixedVector& other) noexcept {
+    std::swap(data_, other.data_);
+    std::swap(size_, other.size_);
+    std::swap(capacity_, other.capacity_);
+  }
+
  private:
   void release() noexcept {
     clear();
     if (data_ != nullptr) std::allocator<T>{}.deallocate(data_, capacity_);
     data_ = nullptr;
     capacity_ = 0;
-  }
-  void swap(FixedVector& other) noexcept {
-    std::swap(data_, other.data_);
-    std::swap(size_, other.size_);
-    std::swap(capacity_, other.capacity_);
   }
 
   T* data_ = nullptr;

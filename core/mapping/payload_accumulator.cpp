@@ -252,4 +252,11 @@ std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
   return view;
 }
 
+bool PayloadAccumulator::hand_over_points(FixedVector<Point3f>& buffer) noexcept {
+  if (buffer.capacity() != payload_points_.capacity()) return false;
+  payload_points_.swap(buffer);
+  payload_points_.clear();
+  return true;
+}
+
 }  // namespace sylva

@@ -76,6 +76,13 @@ class PayloadAccumulator {
   [[nodiscard]] bool payload_complete() const;
   /// Completes the current payload; the view is valid until the next call.
   std::optional<PayloadView> finish(PointSink& sink);
+  /// Hands the last finish()'s points over: exchanges the payload buffer with `buffer` (the
+  /// view's points then live in `buffer`), and the accumulator fills `buffer`'s old storage
+  /// next, so one thread may process a payload while another accumulates the next. False (and
+  /// nothing exchanged) when `buffer`'s capacity is not payload_capacity(). Never allocates.
+  bool hand_over_points(FixedVector<Point3f>& buffer) noexcept;
+  [[nodiscard]] std::size_t payload_capacity() const noexcept { return payload_points_.capacity(); }
+  [[nodiscard]] std::size_t path_capacity() const noexcept { return path_.capacity(); }
   /// The newest odometry stamp (the runtime uses it to hold scans).
   [[nodiscard]] StampNs latest_odometry_ns() const;
 

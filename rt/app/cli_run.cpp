@@ -281,11 +281,12 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
   (void)notifier.notify("READY=1\nSTATUS=processing " + outcome.recording);
   std::fprintf(stderr, "%s: running: %s at speed %g\n", who, outcome.recording.c_str(),
                outcome.speed);
-  // Supervisor: signals, and the watchdog only while both workers make progress.
+  // Supervisor: signals, and the watchdog only while every worker makes progress.
   const auto watchdog_period =
       std::chrono::microseconds(std::max<std::uint64_t>(notifier.watchdog_usec() / 2, 100'000));
   auto next_watchdog = std::chrono::steady_clock::now();
   std::uint64_t last_ingest = runtime.ingest_heartbeat(),
+                last_accumulator = runtime.accumulator_heartbeat(),
                 last_mission = runtime.mission_heartbeat();
   bool stop_sent = false;
   while (!runtime.finished()) {
@@ -307,10 +308,15 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
     if (notifier.watchdog_usec() > 0 && std::chrono::steady_clock::now() >= next_watchdog) {
       next_watchdog += watchdog_period;
       const std::uint64_t ingest = runtime.ingest_heartbeat();
+      const std::uint64_t accumulator = runtime.accumulator_heartbeat();
       const std::uint64_t mission = runtime.mission_heartbeat();
       const bool ingest_alive = ingest != last_ingest || runtime.ingest_done();
-      if (ingest_alive && mission != last_mission) (void)notifier.notify("WATCHDOG=1");
+      const bool accumulator_alive = accumulator != last_accumulator || runtime.accumulator_done();
+      if (ingest_alive && accumulator_alive && mission != last_mission) {
+        (void)notifier.notify("WATCHDOG=1");
+      }
       last_ingest = ingest;
+      last_accumulator = accumulator;
       last_mission = mission;
     }
   }
@@ -474,7 +480,9 @@ std::vector<Check> budget_checks(const BudgetConfig& b, const RunReport& r, cons
       static_cast<double>(b.max_dropped_scans));
   add("ingest_allocations", static_cast<double>(r.ingest_allocations),
       static_cast<double>(b.max_ingest_allocations));
-  add("pipeline_allocations", static_cast<double>(r.pipeline_allocations + r.helper_allocations),
+  add("pipeline_allocations",
+      static_cast<double>(r.accumulator_allocations + r.pipeline_allocations +
+                          r.helper_allocations),
       static_cast<double>(b.max_pipeline_allocations));
   return checks;
 }
@@ -503,6 +511,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ", \"scan_points_truncated\": " << r.scan_points_truncated
     << ", \"odometry_dropped\": " << r.odometry_dropped
     << ", \"graphs_dropped\": " << r.graphs_dropped << ", \"payloads\": " << r.payloads
+    << ", \"payloads_assembled\": " << r.payloads_assembled
     << ", \"payloads_dropped\": " << r.payloads_dropped
     << ", \"overflow_drops\": " << r.overflow_drops
     << ", \"deadline_misses\": " << r.deadline_misses << "},\n  \"degradation\": {\"highest\": \""
@@ -528,7 +537,10 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ", \"scan_slots_high_water\": " << r.scan_slots_high_water
     << ", \"scan_slots_used\": " << r.scan_slots_used
     << ", \"scan_slots\": " << config.runtime.memory.scan_slots
-    << ", \"pending_scans_high_water\": " << r.pending_scans_high_water << "},\n  \"latency\": {"
+    << ", \"pending_scans_high_water\": " << r.pending_scans_high_water
+    << ", \"payload_slots_high_water\": " << r.payload_slots_high_water
+    << ", \"payload_slots\": " << config.runtime.scheduler.payload_queue_depth
+    << "},\n  \"latency\": {"
     << "\n    \"ingest_batch\": " << latency_json(r.ingest_batch)
     << ",\n    \"accumulator\": " << latency_json(r.accumulator)
     << ",\n    \"pose_graph\": " << latency_json(r.pose_graph)
@@ -542,6 +554,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << "  \"final_reconstruction_s\": " << num(r.final_reconstruction_s)
     << ",\n  \"allocations\": {\"hooks_installed\": " << (r.allocation_hooks ? "true" : "false")
     << ", \"ingest_steady_state\": " << r.ingest_allocations
+    << ", \"accumulator_steady_state\": " << r.accumulator_allocations
     << ", \"pipeline_steady_state\": " << r.pipeline_allocations
     << ", \"helpers_steady_state\": " << r.helper_allocations
     << ", \"embree_steady_state\": " << r.embree_allocations
@@ -555,7 +568,7 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
   return j.str();
 }
 
-std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
+std::string bench_markdown(const RunOutcome& o, const Runtime& runtime, const SylvaConfig& config,
                            const std::vector<Check>& checks) {
   const RunReport& r = runtime.report();
   const double cpu_s = o.process.user_cpu_s + o.process.system_cpu_s;
@@ -570,9 +583,9 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
       << " | " << num(s.p99_ms, 2) << " | " << num(s.max_ms, 2) << " |\n";
   };
   row("ingest batch", r.ingest_batch);
-  row("accumulator (per scan)", r.accumulator);
+  row("accumulator (per scan; accumulator thread)", r.accumulator);
   row("pose graph", r.pose_graph);
-  row("payload assembly (voxel finish, copy)", r.payload_assembly);
+  row("payload assembly (voxel finish, crop; accumulator thread)", r.payload_assembly);
   row("segmentation", r.segmentation);
   row("tree manager", r.tree_manager);
   row("terrain", r.terrain);
@@ -588,10 +601,12 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime,
     << r.overflow_drops << " slot-overflow drops). Queue high-water: event ring "
     << r.event_ring_high_water << "/" << Runtime::kEventRingSlots << ", scan slots "
     << r.scan_slots_high_water << " (" << r.scan_slots_used
-    << " distinct slots ever filled). Steady-state "
-    << "allocations: ingest " << r.ingest_allocations << ", mission thread "
-    << r.pipeline_allocations << (r.allocation_hooks ? "" : " (hooks not installed)")
-    << ", its helper threads " << r.helper_allocations << " (and " << r.embree_allocations
+    << " distinct slots ever filled), payload slots " << r.payload_slots_high_water << "/"
+    << config.runtime.scheduler.payload_queue_depth << ". Steady-state "
+    << "allocations: ingest " << r.ingest_allocations << ", accumulator thread "
+    << r.accumulator_allocations << ", mission thread " << r.pipeline_allocations
+    << (r.allocation_hooks ? "" : " (hooks not installed)") << ", its helper threads "
+    << r.helper_allocations << " (and " << r.embree_allocations
     << " inside Embree's BVH builds, under its memory monitor).\n\n";
   if (!checks.empty()) {
     m << "| budget | value | limit | |\n|---|---|---|---|\n";
@@ -629,7 +644,7 @@ int run_bench_deadline(const RunArgs& args) {
   md_path += ".md";
   for (const auto& [path, text] :
        {std::pair{args.bench_json, bench_json(outcome, runtime, *config, checks)},
-        std::pair{md_path, bench_markdown(outcome, runtime, checks)}}) {
+        std::pair{md_path, bench_markdown(outcome, runtime, *config, checks)}}) {
     if (auto s = write_text(path, text); !s) {
       std::cerr << "sylva bench deadline: " << s.error().describe() << "\n";
       return kExitFailure;

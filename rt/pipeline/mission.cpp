@@ -259,8 +259,14 @@ void Mission::rebuild_pose_view() {
 }
 
 void Mission::add_odometry(const StampedPose& pose) {
+  accumulate_odometry(pose);
+  add_pose_odometry(pose);
+}
+
+void Mission::accumulate_odometry(const StampedPose& pose) { accumulator_.add_odometry(pose); }
+
+void Mission::add_pose_odometry(const StampedPose& pose) {
   ++counters_.odometry;
-  accumulator_.add_odometry(pose);
   // The pose view keeps odometry at up to 20 Hz (enough for payload and cluster stamps).
   if (!odometry_.empty() && pose.stamp_ns - odometry_.back().stamp_ns < 50'000'000) return;
   if (!odometry_.empty() && pose.stamp_ns <= odometry_.back().stamp_ns) return;
@@ -317,36 +323,87 @@ void Mission::realign() {
 }
 
 void Mission::add_scan(const ScanHeader& header, std::span<const LidarPoint> points) {
-  ++counters_.scans;
+  const bool complete = accumulate_scan(header, points);
+  merge_accumulation_counters(accumulation_);
+  if (complete) complete_payload();
+}
+
+bool Mission::accumulate_scan(const ScanHeader& header, std::span<const LidarPoint> points) {
+  ++accumulation_.scans;
   if (header.stamp_ns <= resume_after_ns_) {
-    ++counters_.scans_skipped_resumed;
-    return;
+    ++accumulation_.scans_skipped_resumed;
+    return false;
   }
   accumulator_.add_scan(header, points, *voxel_sink_);
-  if (accumulator_.payload_complete()) complete_payload();
+  return accumulator_.payload_complete();
+}
+
+void Mission::merge_accumulation_counters(const AccumulationCounters& c) {
+  counters_.scans = c.scans;
+  counters_.scans_skipped_resumed = c.scans_skipped_resumed;
+  counters_.voxel_dropped = c.voxel_dropped;
+  counters_.voxels_thinned = c.voxels_thinned;
 }
 
 void Mission::complete_payload() {
   auto payload = accumulator_.finish(*voxel_sink_);
-  counters_.voxel_dropped = voxel_sink_->dropped();
-  counters_.voxels_thinned = voxel_sink_->thinned();
+  accumulation_.voxel_dropped = voxel_sink_->dropped();
+  accumulation_.voxels_thinned = voxel_sink_->thinned();
+  merge_accumulation_counters(accumulation_);
   if (!payload) return;
+  dispatch_payload(payload->stamp_ns, payload->odom_pose, payload->points, payload->path,
+                   payload->last_stamp_ns);
+}
+
+bool Mission::take_payload(CompletedPayload& out) {
+  auto payload = accumulator_.finish(*voxel_sink_);
+  accumulation_.voxel_dropped = voxel_sink_->dropped();
+  accumulation_.voxels_thinned = voxel_sink_->thinned();
+  out.counters = accumulation_;
+  if (!payload) return false;
+  out.stamp_ns = payload->stamp_ns;
+  out.last_scan_ns = payload->last_stamp_ns;
+  out.odom_pose = payload->odom_pose;
+  out.path.clear();
+  for (const Point3f& p : payload->path) (void)out.path.try_push_back(p);  // same capacity
+  if (!accumulator_.hand_over_points(out.points)) {  // buffers not from allocate_payload()
+    out.points.clear();
+    for (const Point3f& p : payload->points) {
+      if (!out.points.try_push_back(p)) break;
+    }
+  }
+  return true;
+}
+
+void Mission::allocate_payload(CompletedPayload& out) const {
+  out.points.allocate(accumulator_.payload_capacity());
+  out.path.allocate(accumulator_.path_capacity());
+}
+
+void Mission::add_completed_payload(const CompletedPayload& payload) {
+  merge_accumulation_counters(payload.counters);
+  dispatch_payload(payload.stamp_ns, payload.odom_pose, payload.points.span(), payload.path.span(),
+                   payload.last_scan_ns);
+}
+
+void Mission::dispatch_payload(StampNs stamp_ns, const Pose& odom_pose,
+                               std::span<const Point3f> points, std::span<const Point3f> path,
+                               StampNs last_scan_ns) {
   // The payload is kept in its own sensor frame; its map pose comes from the pose graph. With
-  // nothing held before it and its pose known, it is processed from the accumulator's buffer at
-  // once (what retry_held_payloads would do with the copy), saving the copy and its allocation.
+  // nothing held before it and its pose known, it is processed from its buffer at once (what
+  // retry_held_payloads would do with the copy), saving the copy and its allocation.
   if (held_.empty()) {
-    if (const auto pose = poses_.pose_at(payload->stamp_ns)) {
-      process_payload(payload->stamp_ns, *pose, payload->points, payload->path,
-                      payload->last_stamp_ns);
+    if (const auto pose = poses_.pose_at(stamp_ns)) {
+      process_payload(stamp_ns, *pose, points, path, last_scan_ns);
       return;
     }
   }
   HeldPayload held;
-  held.stamp_ns = payload->stamp_ns;
-  held.odom_pose = payload->odom_pose;
-  held.points.assign(payload->points.begin(), payload->points.end());
-  held.path.assign(payload->path.begin(), payload->path.end());
-  held.last_scan_ns = payload->last_stamp_ns;
+  held.stamp_ns = stamp_ns;
+  held.odom_pose = odom_pose;
+  held.points.assign(points.begin(), points.end());
+  held.path.assign(path.begin(), path.end());
+  held.last_scan_ns = last_scan_ns;
   held_.push_back(std::move(held));
   retry_held_payloads(false);
 }
@@ -598,6 +655,7 @@ void Mission::collect_left_out_clusters() {
 }
 
 void Mission::finish() {
+  merge_accumulation_counters(accumulation_);  // the runtime's accumulator thread has ended
   // The last partial payload carries data too: process it rather than lose it.
   if (accumulator_.stats().scans > 0) complete_payload();
   retry_held_payloads(true);

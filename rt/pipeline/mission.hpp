@@ -117,6 +117,27 @@ struct MissionCounters {
   std::uint64_t rigid_follows = 0;  ///< results moved with their tree instead of reconstructed
 };
 
+/// What the accumulating side of a Mission counts (scans in, the voxel filter's losses). With
+/// the runtime's accumulator thread it travels to the processing side with each payload, so that
+/// each thread writes counters of its own; counters() shows them as of the last payload taken.
+struct AccumulationCounters {
+  std::uint64_t scans = 0;
+  std::uint64_t scans_skipped_resumed = 0;
+  std::uint64_t voxel_dropped = 0;
+  std::uint64_t voxels_thinned = 0;
+};
+
+/// A completed payload handed from the accumulating side to the processing side, in buffers of
+/// its own (Mission::allocate_payload sizes them once): the runtime's payload queue.
+struct CompletedPayload {
+  StampNs stamp_ns = 0;  ///< centre of the payload's path
+  StampNs last_scan_ns = 0;
+  Pose odom_pose{};
+  FixedVector<Point3f> points;  ///< voxelised, cropped, sensor frame
+  FixedVector<Point3f> path;    ///< sensor positions along the path, sensor frame
+  AccumulationCounters counters{};
+};
+
 struct MissionOptions {
   /// Reconstruct every tree at the end even without coverage (static scans have no path).
   bool reconstruct_all_at_end = false;
@@ -176,6 +197,28 @@ class Mission {
                               std::span<const Point3f> points, std::span<const Point3f> path);
   /// Mission end: the last partial payload, held payloads, final reconstructions.
   void finish();
+
+  // The same work split in two for the runtime's accumulator and mission threads (add_odometry
+  // = accumulate_odometry + add_pose_odometry; add_scan = accumulate_scan, then take_payload +
+  // add_completed_payload when it completes one). The accumulating side touches only the
+  // accumulator, the voxel filter and its AccumulationCounters; the processing side everything
+  // else. Called in the order of the single-thread calls, the results are the same.
+  /// Accumulating side: odometry for deskewing and the payload's path.
+  void accumulate_odometry(const StampedPose& pose);
+  /// Accumulating side: true when this scan completed a payload (take it with take_payload()).
+  [[nodiscard]] bool accumulate_scan(const ScanHeader& header, std::span<const LidarPoint> points);
+  /// Accumulating side: completes the current payload into `out` (its buffers from
+  /// allocate_payload(); the points are handed over, not copied). False when there was none to
+  /// complete (no scan since the last, or no odometry at its centre); `out.counters` is set
+  /// either way. Never allocates.
+  bool take_payload(CompletedPayload& out);
+  /// Start-up: sizes `out`'s buffers for take_payload() (configure() first).
+  void allocate_payload(CompletedPayload& out) const;
+  /// Processing side: odometry for the poses (and a held payload waiting for one).
+  void add_pose_odometry(const StampedPose& pose);
+  /// Processing side: a payload from take_payload(), processed at once when its pose is known
+  /// (else held, as add_scan would).
+  void add_completed_payload(const CompletedPayload& payload);
   /// Idle-time work for a live mission (the runtime calls it while no message waits): reconstructs
   /// the first tree that is ready (covered, and not reconstructed since it gained data or moved)
   /// and returns true, or returns false when none is (or the degradation defers reconstructions).
@@ -245,6 +288,10 @@ class Mission {
   };
   void rebuild_pose_view();
   void complete_payload();
+  /// A completed payload (processing side): processed when its pose is known, else held.
+  void dispatch_payload(StampNs stamp_ns, const Pose& odom_pose, std::span<const Point3f> points,
+                        std::span<const Point3f> path, StampNs last_scan_ns);
+  void merge_accumulation_counters(const AccumulationCounters& c);
   void process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
                        std::span<const Point3f> points, std::span<const Point3f> path,
                        StampNs last_scan_ns);
@@ -307,6 +354,7 @@ class Mission {
   std::vector<PayloadTiming> timings_;
   std::vector<std::string> warnings_;
   MissionCounters counters_{};
+  AccumulationCounters accumulation_{};  ///< the accumulating side's own (see the split above)
   PayloadObserver payload_observer_;
   StemCurveSlots curves_;
   // Pose-view scratch (rebuild_pose_view), reserved at configure().

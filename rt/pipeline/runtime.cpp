@@ -33,10 +33,10 @@ void idle_pause() { std::this_thread::sleep_for(std::chrono::microseconds(200));
 }  // namespace
 
 struct Runtime::Event {
-  enum class Kind : std::uint8_t { kScan, kOdometry, kGraph, kEnd };
+  enum class Kind : std::uint8_t { kScan, kOdometry, kGraph, kPayload, kEnd };
   Kind kind = Kind::kEnd;
-  std::uint32_t slot = 0;
-  StampNs ingest_ns = 0;  ///< hal::Clock time the event was queued
+  std::uint32_t slot = 0;  ///< scan, pose-graph or payload slot
+  StampNs ingest_ns = 0;   ///< hal::Clock time ingest queued it (the end: the accumulator took it)
   StampedPose pose{};
 };
 
@@ -52,9 +52,11 @@ struct Runtime::GraphSlot {
 };
 
 struct Runtime::Rings {
-  rt::SpscRing<Event, kEventRingSlots> events;     // ingest -> mission
-  rt::SpscRing<std::uint32_t, 65'536> free_scans;  // mission -> ingest
-  rt::SpscRing<std::uint32_t, 1024> free_graphs;   // mission -> ingest
+  rt::SpscRing<Event, kEventRingSlots> events;      // ingest -> accumulator
+  rt::SpscRing<Event, kEventRingSlots> payloads;    // accumulator -> mission (and the poses)
+  rt::SpscRing<std::uint32_t, 65'536> free_scans;   // accumulator -> ingest
+  rt::SpscRing<std::uint32_t, 1024> free_graphs;    // mission -> ingest
+  rt::SpscRing<std::uint32_t, 1024> free_payloads;  // mission -> accumulator
 };
 
 Runtime::Runtime() = default;
@@ -92,13 +94,34 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
   if (m.scan_slots > 65'536 || m.graph_slots > 1024) {
     return fail(ErrorCode::kConfig, "memory.scan_slots <= 65536 and memory.graph_slots <= 1024");
   }
+  const std::uint32_t payload_slots = config.runtime.scheduler.payload_queue_depth;
+  if (payload_slots < 1 || payload_slots > 1024) {
+    return fail(ErrorCode::kConfig, "scheduler.payload_queue_depth: expected 1 to 1024, found " +
+                                        std::to_string(payload_slots));
+  }
 
   // Then Mission's, as its configure() sized them (its stages size themselves, so their exact
   // figures exist only afterwards), before any thread starts or the runtime allocates.
   if (auto s = mission_.configure(config, options.mission); !s) return s;
   for (const Mission::BufferSize& b : mission_.buffer_sizes()) budget_.add(b.name, b.bytes);
+  CompletedPayload sizing;  // the slots' capacities, as Mission's accumulator has them
+  mission_.allocate_payload(sizing);
+  budget_.add(
+      "payload slots (scheduler.payload_queue_depth = " + std::to_string(payload_slots) + " x " +
+          std::to_string(sizing.points.capacity()) + " points)",
+      std::uint64_t{payload_slots} * (sizing.points.storage_bytes() + sizing.path.storage_bytes()));
+  sizing = {};
   if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
   rings_ = std::make_unique<Rings>();
+  payload_slots_ = std::vector<CompletedPayload>(payload_slots);
+  for (std::uint32_t i = 0; i < payload_slots; ++i) {
+    mission_.allocate_payload(payload_slots_[i]);
+    (void)rings_->free_payloads.try_push(i);
+  }
+  payload_origin_.assign(payload_slots, 0);
+  payload_assembly_ms_.assign(payload_slots, 0.0);
+  free_payload_stack_.assign(payload_slots, 0);
+  free_payload_stack_size_ = 0;
   scan_slots_ = std::vector<ScanSlot>(m.scan_slots);
   free_stack_ = std::vector<std::uint32_t>(m.scan_slots);
   free_stack_size_ = 0;
@@ -139,16 +162,18 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
 Status Runtime::start() {
   if (!rings_) return fail(ErrorCode::kInternal, "Runtime::start() before configure()");
   mission_thread_ = std::thread([this] { mission_main(); });
+  accumulator_thread_ = std::thread([this] { accumulator_main(); });
   ingest_thread_ = std::thread([this] { ingest_main(); });
   return {};
 }
 
 Status Runtime::join() {
   if (ingest_thread_.joinable()) ingest_thread_.join();
+  if (accumulator_thread_.joinable()) accumulator_thread_.join();
   if (mission_thread_.joinable()) mission_thread_.join();
   report_.thread_warnings = ingest_warning_;
-  if (!mission_warning_.empty()) {
-    report_.thread_warnings += (report_.thread_warnings.empty() ? "" : " ") + mission_warning_;
+  for (const std::string* w : {&accumulator_warning_, &mission_warning_}) {
+    if (!w->empty()) report_.thread_warnings += (report_.thread_warnings.empty() ? "" : " ") + *w;
   }
   if (ingest_error_) return *ingest_error_;
   return {};
@@ -356,13 +381,151 @@ void Runtime::ingest_main() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Mission thread.
+// Accumulator thread.
 
 StampNs Runtime::origin_of(const Event& event) {
-  // Lockstep: queueing behind back-pressure is not real time, so latency starts when the mission
-  // thread takes the event.
+  // Lockstep: queueing behind back-pressure is not real time, so latency starts when the
+  // accumulator takes the event.
   return options_.lockstep ? clock_->now_ns() : event.ingest_ns;
 }
+
+void Runtime::forward(const Event& event) {
+  // Waits rather than drops: the mission thread takes odometry and graph events quickly, and
+  // waiting here only holds scans in their slots (where the slot safeguard watches).
+  while (!rings_->payloads.try_push(event)) idle_pause();
+}
+
+void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
+  ScanSlot& s = scan_slots_[slot];
+  if (drop_scans_left_ > 0) {
+    --drop_scans_left_;
+    ++report_.scans_dropped_by_ladder;
+    scans_dropped_by_ladder_.store(report_.scans_dropped_by_ladder, std::memory_order_relaxed);
+  } else {
+    ++report_.scans_fed;
+    const StampNs t0 = clock_->now_ns();
+    const bool complete = mission_.accumulate_scan(s.header, s.points.span());
+    accumulator_ms_.record(ms_between(t0, clock_->now_ns()));
+    if (complete) hand_over_payload(origin_ns);
+  }
+  // Back to ingest first, then out of the count: a slot ingest cannot see yet still counts as
+  // in use, so the distinct slots ingest ever took never exceed the high-water mark.
+  (void)rings_->free_scans.try_push(slot);  // never full: it holds at most scan_slots indices
+  slots_in_use_.fetch_sub(1, std::memory_order_relaxed);
+}
+
+void Runtime::hand_over_payload(StampNs origin_ns) {
+  // A free payload slot, most recently freed first (as few slots resident as were ever needed).
+  for (;;) {
+    std::uint32_t freed = 0;
+    while (free_payload_stack_size_ < free_payload_stack_.size() &&
+           rings_->free_payloads.try_pop(freed)) {
+      free_payload_stack_[free_payload_stack_size_++] = freed;
+    }
+    if (free_payload_stack_size_ > 0) break;
+    idle_pause();  // every slot queued or in work: the mission thread frees one per payload
+  }
+  const std::uint32_t slot = free_payload_stack_[--free_payload_stack_size_];
+  report_.payload_slots_high_water =
+      std::max(report_.payload_slots_high_water, payload_slots_.size() - free_payload_stack_size_);
+  const StampNs t0 = clock_->now_ns();
+  const bool taken = mission_.take_payload(payload_slots_[slot]);
+  const double assembly_ms = ms_between(t0, clock_->now_ns());
+  if (!taken) {  // nothing to process (no odometry at its centre): the counters still travel
+    (void)rings_->free_payloads.try_push(slot);
+    return;
+  }
+  assembly_ms_.record(assembly_ms);
+  ++report_.payloads_assembled;
+  payload_origin_[slot] = origin_ns;
+  payload_assembly_ms_[slot] = assembly_ms;
+  payloads_queued_.fetch_add(1, std::memory_order_relaxed);
+  Event e;
+  e.kind = Event::Kind::kPayload;
+  e.slot = slot;
+  e.ingest_ns = origin_ns;
+  forward(e);
+}
+
+void Runtime::release_scans(bool all) {
+  while (pending_count_ > 0) {
+    const std::uint32_t slot = pending_[pending_head_];
+    if (!all && !(have_odometry_ && scan_slots_[slot].last_point_ns <= latest_odometry_ns_)) break;
+    pending_head_ = (pending_head_ + 1) % pending_.size();
+    --pending_count_;
+    feed_scan(slot, pending_origin_[slot]);
+  }
+}
+
+void Runtime::accumulator_main() {
+  if (auto s = rt::apply_thread_config(config_.runtime.threads.accumulator, "sylva-accum"); !s) {
+    accumulator_warning_ = s.error().message;
+  }
+  Rings& rings = *rings_;
+  alloc_guard::enter_steady_state();
+  Event e;
+  for (;;) {
+    accumulator_heartbeat_.fetch_add(1, std::memory_order_relaxed);
+    if (!rings.events.try_pop(e)) {
+      idle_pause();
+      continue;
+    }
+    if (e.kind == Event::Kind::kEnd) break;
+    switch (e.kind) {
+      case Event::Kind::kScan: {
+        // Safeguard outside the ladder: when the scan slots are nearly all taken, ingest is about
+        // to drop fresh data; drop the oldest queued scans instead, down to half the slots.
+        const std::size_t in_use = slots_in_use_.load(std::memory_order_relaxed);
+        const std::size_t slots = scan_slots_.size();
+        if (!options_.lockstep && drop_scans_left_ == 0 && in_use * 8 > slots * 7) {
+          drop_scans_left_ = in_use - slots / 2;
+          ++report_.overflow_drops;
+          std::fprintf(stderr,
+                       "sylva: scheduler: %zu of %zu scan slots in use: dropping the oldest %llu "
+                       "queued scans so that ingest loses nothing\n",
+                       in_use, slots, static_cast<unsigned long long>(drop_scans_left_));
+        }
+        const std::size_t tail = (pending_head_ + pending_count_) % pending_.size();
+        pending_[tail] = e.slot;
+        pending_origin_[e.slot] = origin_of(e);
+        ++pending_count_;
+        report_.pending_scans_high_water =
+            std::max(report_.pending_scans_high_water, pending_count_);
+        release_scans(false);
+        break;
+      }
+      case Event::Kind::kOdometry: {
+        mission_.accumulate_odometry(e.pose);
+        forward(e);  // in order with the payloads, as `sylva process` calls them
+        latest_odometry_ns_ =
+            have_odometry_ ? std::max(latest_odometry_ns_, e.pose.stamp_ns) : e.pose.stamp_ns;
+        have_odometry_ = true;
+        release_scans(false);
+        break;
+      }
+      case Event::Kind::kGraph:
+        forward(e);
+        break;
+      case Event::Kind::kPayload:
+      case Event::Kind::kEnd:
+        break;
+    }
+  }
+  // The end: the scans still held, then the last partial payload (it carries data too).
+  const StampNs end_ns = clock_->now_ns();
+  release_scans(true);
+  hand_over_payload(options_.lockstep ? clock_->now_ns() : end_ns);
+  report_.accumulator_allocations = alloc_guard::this_thread_steady_state_allocations();
+  alloc_guard::leave_steady_state();
+  Event end;
+  end.kind = Event::Kind::kEnd;
+  end.ingest_ns = end_ns;
+  forward(end);
+  accumulator_done_.store(true, std::memory_order_release);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Mission thread.
 
 void Runtime::apply_degradation() {
   MissionDegradation d;
@@ -426,16 +589,10 @@ void Runtime::observe_payloads(StampNs origin_ns) {
                    static_cast<unsigned long long>(report_.payloads), latency_ms / 1e3,
                    scheduler.payload_deadline_s);
     }
-    // The last step: when more than a payload's worth of scans is queued, drop the oldest.
-    if (ladder_->drop_oldest_payload() && drop_scans_left_ == 0 && report_.payloads > 0) {
-      const std::uint64_t per_payload =
-          std::max<std::uint64_t>(1, report_.scans_fed / report_.payloads);
-      if (rings_->events.size_approx() > per_payload) {
-        drop_scans_left_ = per_payload;
-        ++report_.payloads_dropped;
-        std::fprintf(stderr, "sylva: scheduler: dropping the oldest queued payload (%llu scans)\n",
-                     static_cast<unsigned long long>(per_payload));
-      }
+    // The last step: when a payload waits behind this one, the oldest queued one is dropped.
+    if (ladder_->drop_oldest_payload() && !drop_next_payload_ &&
+        payloads_queued_.load(std::memory_order_relaxed) > 0) {
+      drop_next_payload_ = true;
     }
     publish_status();
     call_payload_hook(&t, latency_ms / 1e3);
@@ -454,7 +611,7 @@ void Runtime::call_payload_hook(const PayloadTiming* timing, double latency_s) {
   r.highest_level = ladder_->highest_level();
   r.deadline_misses = ladder_->deadline_misses();
   r.scans_dropped_ingest = scans_dropped_ingest_.load(std::memory_order_relaxed);
-  r.scans_dropped_by_ladder = report_.scans_dropped_by_ladder;
+  r.scans_dropped_by_ladder = scans_dropped_by_ladder_.load(std::memory_order_relaxed);
   r.payloads_dropped = report_.payloads_dropped;
   report_.hook_allocations += alloc_guard::count_allocations([&] { payload_hook_(mission_, r); });
 }
@@ -482,46 +639,6 @@ RuntimeStatus Runtime::status() const noexcept {
   return s;
 }
 
-void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
-  ScanSlot& s = scan_slots_[slot];
-  if (drop_scans_left_ > 0) {
-    --drop_scans_left_;
-    ++report_.scans_dropped_by_ladder;
-  } else {
-    ++report_.scans_fed;
-    const StampNs t0 = clock_->now_ns();
-    const std::size_t before = mission_.timings().size();
-    mission_.add_scan(s.header, s.points.span());
-    if (mission_.timings().size() == before) {
-      accumulator_ms_.record(ms_between(t0, clock_->now_ns()));
-    } else {
-      // The rest of the call beyond the timed stages: the voxel filter's finish and the payload
-      // copy inside Mission::complete_payload (part of the payload latency, not timed by Mission).
-      double stages_ms = 0.0;
-      for (std::size_t i = before; i < mission_.timings().size(); ++i) {
-        const PayloadTiming& t = mission_.timings()[i];
-        stages_ms += t.segmentation_ms + t.tree_manager_ms + t.terrain_ms + t.reconstruction_ms;
-      }
-      assembly_ms_.record(std::max(0.0, ms_between(t0, clock_->now_ns()) - stages_ms));
-      observe_payloads(origin_ns);
-    }
-  }
-  // Back to ingest first, then out of the count: a slot ingest cannot see yet still counts as
-  // in use, so the distinct slots ingest ever took never exceed the high-water mark.
-  (void)rings_->free_scans.try_push(slot);  // never full: it holds at most scan_slots indices
-  slots_in_use_.fetch_sub(1, std::memory_order_relaxed);
-}
-
-void Runtime::release_scans(bool all) {
-  while (pending_count_ > 0) {
-    const std::uint32_t slot = pending_[pending_head_];
-    if (!all && !(have_odometry_ && scan_slots_[slot].last_point_ns <= latest_odometry_ns_)) break;
-    pending_head_ = (pending_head_ + 1) % pending_.size();
-    --pending_count_;
-    feed_scan(slot, pending_origin_[slot]);
-  }
-}
-
 bool Runtime::reconstruct_when_idle() {
   const StampNs t0 = clock_->now_ns();
   if (!mission_.reconstruct_next()) return false;
@@ -541,7 +658,7 @@ void Runtime::mission_main() {
   Event e;
   for (;;) {
     mission_heartbeat_.fetch_add(1, std::memory_order_relaxed);
-    if (!rings.events.try_pop(e)) {
+    if (!rings.payloads.try_pop(e)) {
       // Idle: one ready tree at a time (the budget's leftovers, realigned trees), so that the
       // next message waits for one reconstruction at most. Not in lockstep, which must equal
       // `sylva process` call for call.
@@ -550,38 +667,12 @@ void Runtime::mission_main() {
       continue;
     }
     if (e.kind == Event::Kind::kEnd) break;
-    const StampNs origin_ns = origin_of(e);
     switch (e.kind) {
-      case Event::Kind::kScan: {
-        // Safeguard outside the ladder: when the scan slots are nearly all taken, ingest is about
-        // to drop fresh data; drop the oldest queued scans instead, down to half the slots.
-        const std::size_t in_use = slots_in_use_.load(std::memory_order_relaxed);
-        const std::size_t slots = scan_slots_.size();
-        if (!options_.lockstep && drop_scans_left_ == 0 && in_use * 8 > slots * 7) {
-          drop_scans_left_ = in_use - slots / 2;
-          ++report_.overflow_drops;
-          std::fprintf(stderr,
-                       "sylva: scheduler: %zu of %zu scan slots in use: dropping the oldest %llu "
-                       "queued scans so that ingest loses nothing\n",
-                       in_use, slots, static_cast<unsigned long long>(drop_scans_left_));
-        }
-        const std::size_t tail = (pending_head_ + pending_count_) % pending_.size();
-        pending_[tail] = e.slot;
-        pending_origin_[e.slot] = origin_ns;
-        ++pending_count_;
-        report_.pending_scans_high_water =
-            std::max(report_.pending_scans_high_water, pending_count_);
-        release_scans(false);
-        break;
-      }
       case Event::Kind::kOdometry: {
+        const StampNs origin_ns = origin_of(e);
         const std::size_t before = mission_.timings().size();
-        mission_.add_odometry(e.pose);  // may process a payload held for want of a pose
+        mission_.add_pose_odometry(e.pose);  // may process a payload held for want of a pose
         if (mission_.timings().size() != before) observe_payloads(origin_ns);
-        latest_odometry_ns_ =
-            have_odometry_ ? std::max(latest_odometry_ns_, e.pose.stamp_ns) : e.pose.stamp_ns;
-        have_odometry_ = true;
-        release_scans(false);
         break;
       }
       case Event::Kind::kGraph: {
@@ -592,19 +683,40 @@ void Runtime::mission_main() {
         (void)rings.free_graphs.try_push(e.slot);
         break;
       }
+      case Event::Kind::kPayload: {
+        payloads_queued_.fetch_sub(1, std::memory_order_relaxed);
+        if (drop_next_payload_) {  // the ladder's last step: the oldest queued payload goes
+          drop_next_payload_ = false;
+          ++report_.payloads_dropped;
+          std::fprintf(stderr, "sylva: scheduler: dropped the oldest queued payload (%zu points)\n",
+                       payload_slots_[e.slot].points.size());
+        } else {
+          // Latency runs from the completing scan's arrival (lockstep: from the hand-over, as
+          // queueing behind back-pressure is not real time), the assembly included.
+          const StampNs origin_ns =
+              options_.lockstep
+                  ? clock_->now_ns() - static_cast<StampNs>(payload_assembly_ms_[e.slot] * 1e6)
+                  : payload_origin_[e.slot];
+          const std::size_t before = mission_.timings().size();
+          mission_.add_completed_payload(payload_slots_[e.slot]);
+          if (mission_.timings().size() != before) observe_payloads(origin_ns);
+        }
+        (void)rings.free_payloads.try_push(e.slot);  // never full: at most queue-depth indices
+        break;
+      }
+      case Event::Kind::kScan:
       case Event::Kind::kEnd:
         break;
     }
   }
-  release_scans(true);
+  const StampNs end_ns = e.ingest_ns;  // when the accumulator took ingest's end marker
   report_.pipeline_allocations =
       alloc_guard::this_thread_steady_state_allocations() - report_.hook_allocations;
   report_.embree_allocations = alloc_guard::this_thread_library_allocations();
   report_.helper_allocations = mission_.helper_allocations() - helper_allocations_before;
   alloc_guard::leave_steady_state();
-  // Mission end: the last partial payload and the final reconstructions, with everything the
-  // ladder deferred. Back to full quality for them.
-  const StampNs end_ns = clock_->now_ns();
+  // Mission end: the final reconstructions, with everything the ladder deferred (the last
+  // partial payload came as the last kPayload). Back to full quality for them.
   mission_.set_degradation({});
   const std::uint64_t hook_before_finish = report_.hook_allocations;
   report_.finish_allocations = alloc_guard::count_allocations([&] {

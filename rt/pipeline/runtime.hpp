@@ -7,13 +7,18 @@
 //            Never blocks on a slow consumer: with no free slot or no ring space the scan (or
 //            sample) is dropped and counted. Only a lockstep replay (speed 0) waits instead,
 //            because a recording can wait and live data cannot.
-//   mission  pops events in order, holds each scan until odometry covers its last point (as
-//            `sylva process` does), and drives Mission: accumulator, payload segmentation, Tree
-//            Manager, terrain and reconstructions. One thread, because Mission is not thread-safe
-//            (see docs/RUNTIME.md for why the payload and reconstruction workers are not split
-//            yet). The scheduler (DegradationLadder) observes every payload's latency and sheds
-//            work in the documented order; fault injection slows a chosen stage.
-//   caller   (sylva run / bench) supervises: signals, watchdog while both workers are alive.
+//   accumulator  pops ingest's events in order, holds each scan until odometry covers its last
+//            point (as `sylva process` does) and feeds Mission's accumulating side (deskew,
+//            registration, voxel filter). A completed payload goes into a free payload slot
+//            (scheduler.payload_queue_depth of them; its points handed over, not copied) ->
+//            SpscRing<Event> to the mission thread, together with the odometry and pose-graph
+//            events in their order. So scans keep flowing while a payload is processed.
+//   mission  pops those events in order and drives Mission's processing side: poses, payload
+//            segmentation, Tree Manager, terrain and reconstructions (and one ready tree at a
+//            time while idle). The scheduler (DegradationLadder) observes every payload's
+//            latency and sheds work in the documented order, the last step dropping the oldest
+//            queued payload; fault injection slows a chosen stage.
+//   caller   (sylva run / bench) supervises: signals, watchdog while every worker is alive.
 // The results equal `sylva process` on the same recording whenever no scan is dropped and the
 // ladder stays at normal (docs/RUNTIME.md gives the tolerance).
 #pragma once
@@ -86,12 +91,15 @@ struct RunReport {
   std::uint64_t odometry_dropped = 0;
   std::uint64_t graphs_dropped = 0;
   std::uint64_t graph_keyframes_truncated = 0;
-  // Mission thread.
+  // Accumulator thread.
   std::uint64_t scans_fed = 0;
+  std::uint64_t scans_dropped_by_ladder = 0;  ///< by the slot safeguard (overflow_drops)
+  std::uint64_t overflow_drops = 0;      ///< times the scan slots were 7/8 full and old scans went
+  std::uint64_t payloads_assembled = 0;  ///< handed to the mission thread
+  std::size_t payload_slots_high_water = 0;  ///< payload slots taken at once (queued + in work)
+  // Mission thread.
   std::uint64_t payloads = 0;
-  std::uint64_t payloads_dropped = 0;         ///< by the ladder's last step
-  std::uint64_t scans_dropped_by_ladder = 0;  ///< step 4 and the slot safeguard (overflow_drops)
-  std::uint64_t overflow_drops = 0;  ///< times the scan slots were 7/8 full and old scans went
+  std::uint64_t payloads_dropped = 0;  ///< queued payloads dropped by the ladder's last step
   std::uint64_t deadline_misses = 0;
   std::array<std::uint64_t, rt::kDegradeLevels> steps_up{};
   std::array<std::uint64_t, rt::kDegradeLevels> steps_down{};
@@ -106,19 +114,22 @@ struct RunReport {
   std::size_t pending_scans_high_water = 0;
   // Latencies (ms).
   rt::LatencySummary ingest_batch;  ///< decode + assemble one receive() batch
-  rt::LatencySummary accumulator;   ///< add_scan without the payload work it triggers
+  rt::LatencySummary accumulator;   ///< one scan into the accumulating side
   rt::LatencySummary pose_graph;
-  rt::LatencySummary payload_assembly;  ///< completing add_scan beyond the timed stages
+  rt::LatencySummary payload_assembly;  ///< take_payload: the voxel filter's finish, the crop
   rt::LatencySummary segmentation;
   rt::LatencySummary tree_manager;
   rt::LatencySummary terrain;
   rt::LatencySummary reconstruction;
   rt::LatencySummary idle_reconstruction;  ///< one tree each, between messages (not in lockstep)
-  rt::LatencySummary payload_latency;   ///< payload complete -> its clusters in the tree database
-  double final_reconstruction_s = 0.0;  ///< mission end (last message handled) -> finish() done
+  rt::LatencySummary payload_latency;  ///< payload complete -> its clusters in the tree database
+  /// Mission end (the accumulator took ingest's end marker) -> finish() done: the last partial
+  /// payload, what was queued, and the final reconstructions.
+  double final_reconstruction_s = 0.0;
   // Allocations after enter_steady_state() (hooks_installed false = not counted).
   bool allocation_hooks = false;
   std::uint64_t ingest_allocations = 0;
+  std::uint64_t accumulator_allocations = 0;
   std::uint64_t pipeline_allocations = 0;  ///< mission thread, before finish()
   std::uint64_t helper_allocations = 0;    ///< the segmentation / reconstruction helper threads
   /// The mission thread's allocations inside Embree (BVH builds, its mesh objects), before
@@ -163,16 +174,22 @@ class Runtime {
   /// pipeline_allocations.
   void set_payload_hook(PayloadHook hook) { payload_hook_ = std::move(hook); }
 
-  /// Starts the ingest and mission threads.
+  /// Starts the ingest, accumulator and mission threads.
   Status start();
   /// Asks ingest to stop reading; queued data is still processed, then Mission::finish() runs.
   void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }
   /// True once the mission thread has finished (finish() done). Then join().
   [[nodiscard]] bool finished() const noexcept { return finished_.load(std::memory_order_acquire); }
-  /// Loop counters of the two workers: the supervisor's watchdog sends WATCHDOG=1 only while
-  /// both move (or have ended normally).
+  /// Loop counters of the workers: the supervisor's watchdog sends WATCHDOG=1 only while each
+  /// moves (or has ended normally).
   [[nodiscard]] std::uint64_t ingest_heartbeat() const noexcept {
     return ingest_heartbeat_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint64_t accumulator_heartbeat() const noexcept {
+    return accumulator_heartbeat_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] bool accumulator_done() const noexcept {
+    return accumulator_done_.load(std::memory_order_acquire);
   }
   [[nodiscard]] std::uint64_t mission_heartbeat() const noexcept {
     return mission_heartbeat_.load(std::memory_order_relaxed);
@@ -182,7 +199,7 @@ class Runtime {
   }
   /// Counters for the supervisor thread (see RuntimeStatus).
   [[nodiscard]] RuntimeStatus status() const noexcept;
-  /// Waits for both threads; the error of a source that failed, if any.
+  /// Waits for the threads; the error of a source that failed, if any.
   Status join();
 
   [[nodiscard]] Mission& mission() noexcept { return mission_; }
@@ -195,7 +212,13 @@ class Runtime {
   struct GraphSlot;
   struct Rings;
   void ingest_main();
+  void accumulator_main();
   void mission_main();
+  /// Accumulator thread: the payload the last scan completed into a free slot, then to the
+  /// mission thread (waits for a slot when every one is queued or in work).
+  void hand_over_payload(StampNs origin_ns);
+  /// Accumulator thread: pushes an event to the mission thread, waiting for room.
+  void forward(const Event& event);
   /// One of Mission::reconstruct_next() while no message waits; false when no tree was ready.
   bool reconstruct_when_idle();
   // Mission thread helpers.
@@ -224,15 +247,23 @@ class Runtime {
   std::vector<std::uint32_t> free_stack_;
   std::size_t free_stack_size_ = 0;
   std::vector<bool> slot_used_;  // per scan slot: ingest has taken it at least once
-  // Mission thread state.
+  // Payload slots: the queue between the accumulator and mission threads.
+  std::vector<CompletedPayload> payload_slots_;
+  std::vector<StampNs> payload_origin_;      // per payload slot: when its latency starts
+  std::vector<double> payload_assembly_ms_;  // per payload slot: take_payload's time
+  // Accumulator thread state.
+  std::vector<std::uint32_t> free_payload_stack_;  // most recently freed on top
+  std::size_t free_payload_stack_size_ = 0;
   std::vector<std::uint32_t> pending_;   // scan slots waiting for odometry (a FIFO)
   std::vector<StampNs> pending_origin_;  // per scan slot: when its latency starts
   std::size_t pending_head_ = 0;
   std::size_t pending_count_ = 0;
   StampNs latest_odometry_ns_ = 0;
   bool have_odometry_ = false;
-  std::size_t timings_seen_ = 0;
   std::uint64_t drop_scans_left_ = 0;
+  // Mission thread state.
+  std::size_t timings_seen_ = 0;
+  bool drop_next_payload_ = false;  // the ladder's last step: the next queued payload goes
   std::unique_ptr<rt::DegradationLadder> ladder_;
   rt::LatencyRecorder ingest_batch_ms_, accumulator_ms_, pose_graph_ms_, assembly_ms_,
       segmentation_ms_, tree_manager_ms_, terrain_ms_, reconstruction_ms_, payload_latency_ms_,
@@ -242,7 +273,11 @@ class Runtime {
   std::atomic<bool> stop_requested_{false};
   std::atomic<bool> ingest_done_{false};
   std::atomic<std::uint64_t> ingest_heartbeat_{0};
+  std::atomic<std::uint64_t> accumulator_heartbeat_{0};
+  std::atomic<bool> accumulator_done_{false};
   std::atomic<std::uint64_t> mission_heartbeat_{0};
+  std::atomic<std::size_t> payloads_queued_{0};  // handed over, not yet taken by the mission
+  std::atomic<std::uint64_t> scans_dropped_by_ladder_{0};  // mirror of report_'s, for the hook
   std::atomic<bool> finished_{false};
   std::atomic<std::uint64_t> scans_dropped_ingest_{0};  // mirror of report_'s, for the hook
   PayloadHook payload_hook_;
@@ -254,9 +289,11 @@ class Runtime {
   std::atomic<std::uint32_t> status_trees_reconstructed_{0};
   std::atomic<std::uint8_t> status_level_{0};
   std::optional<Error> ingest_error_;
-  std::string ingest_warning_;   // written by the ingest thread only
-  std::string mission_warning_;  // written by the mission thread only
+  std::string ingest_warning_;       // written by the ingest thread only
+  std::string mission_warning_;      // written by the mission thread only
+  std::string accumulator_warning_;  // written by the accumulator thread only
   std::thread ingest_thread_;
+  std::thread accumulator_thread_;
   std::thread mission_thread_;
 };
 

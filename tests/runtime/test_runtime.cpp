@@ -116,10 +116,16 @@ TEST(Runtime, TheBudgetCountsTheMissionsBuffersAsConfigured) {
                                    "262144): 20.8 MB"),
             std::string::npos)
       << s.error().message;
+  // The queue between the accumulator and mission threads: 2 x 6 M points x 12 B.
+  EXPECT_NE(s.error().message.find("payload slots (scheduler.payload_queue_depth = 2 x 6000000 "
+                                   "points): 137."),
+            std::string::npos)
+      << s.error().message;
   // Smaller capacities fit, and the items are reported.
   config.method.payload.max_points = 1'000'000;
   config.method.segmentation.max_band_points = 200'000;
-  config.method.tree_manager.max_cluster_points = 5'000'000;
+  config.method.tree_manager.max_cluster_points = 2'000'000;
+  config.runtime.scheduler.payload_queue_depth = 1;
   config.method.global_terrain.max_cells = 4'000'000;
   config.method.reconstruction.max_tree_points = 1'000'000;
   config.runtime.memory.max_pose_samples = 36'000;
@@ -297,8 +303,14 @@ TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   EXPECT_TRUE(r.allocation_hooks);
   // The hot path: decoding packets and assembling revolutions into the scan slots.
   EXPECT_EQ(r.ingest_allocations, 0U);
-  // The mission thread: payload assembly, segmentation, the Tree Manager, the pose-graph updates.
+  // The accumulator thread: deskew, registration, the voxel filter, the payload hand-over.
+  EXPECT_EQ(r.accumulator_allocations, 0U);
+  // The mission thread: segmentation, the Tree Manager, the pose-graph updates.
   EXPECT_EQ(r.pipeline_allocations, 0U);
+  // Every payload went through a payload slot.
+  EXPECT_EQ(r.payloads_assembled, r.payloads);
+  EXPECT_GE(r.payload_slots_high_water, 1U);
+  EXPECT_LE(r.payload_slots_high_water, std::size_t{config.runtime.scheduler.payload_queue_depth});
 }
 
 TEST(Runtime, PayloadHookSeesEveryPayloadThenTheEnd) {

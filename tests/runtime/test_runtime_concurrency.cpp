@@ -93,6 +93,34 @@ TEST(RuntimeConcurrency, IngestReusesTheMostRecentlyFreedScanSlots) {
   EXPECT_LT(r.scan_slots_used, r.scans);
 }
 
+TEST(RuntimeConcurrency, ASlowPayloadStageDoesNotHoldTheScans) {
+  // Each payload takes 150 ms longer on the mission thread (fault injection) while a payload
+  // completes every 25 ms (0.5 s of data at 20x). The accumulator thread keeps taking the scans
+  // off their 4 slots and queues the payloads instead: with accumulation and processing on one
+  // thread the scans of 6 payloads would wait in 4 slots and be dropped.
+  SylvaConfig config = small_config();
+  config.runtime.scheduler.fault_stage = FaultStage::kPayload;
+  config.runtime.scheduler.fault_delay_ms = 150.0;
+  config.runtime.scheduler.fault_first_payload = 0;
+  config.runtime.scheduler.fault_payload_count = 0;  // every payload
+  config.runtime.scheduler.payload_queue_depth = 8;  // room for all the payloads of this test
+  hal::SteadyClock clock;
+  test::SyntheticSource source(30, &clock, 20.0);
+  Runtime runtime;
+  ASSERT_TRUE(runtime.configure(config, {}, source, source, clock));
+  ASSERT_TRUE(runtime.start());
+  ASSERT_TRUE(runtime.join());
+  const RunReport& r = runtime.report();
+  ASSERT_GE(r.scans, 29U);
+  EXPECT_EQ(r.scans_dropped_no_slot, 0U);
+  EXPECT_EQ(r.scans_dropped_by_ladder, 0U);
+  EXPECT_EQ(r.scans_fed, r.scans);
+  EXPECT_GE(r.payloads_assembled, 5U);
+  EXPECT_EQ(r.payloads + r.payloads_dropped, r.payloads_assembled);
+  EXPECT_GE(r.payload_slots_high_water, 2U);  // payloads waited while one was processed
+  EXPECT_EQ(runtime.mission().counters().scans, r.scans);
+}
+
 TEST(RuntimeConcurrency, StopRequestEndsTheMissionCleanly) {
   test::SyntheticSource source(100'000);  // far longer than the test waits
   hal::SteadyClock clock;
