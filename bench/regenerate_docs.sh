@@ -155,7 +155,7 @@ fi
   echo "normal priority and no mlockall, so that the run does not starve a shared machine."
   echo
   if "$SYLVA" bench deadline --help >/dev/null 2>&1; then
-    printf 'config_version = 1\n[memory]\nlock_memory = false\n[threads.ingest]\npriority = 0\n[threads.payload_worker]\npriority = 0\n' \
+    printf 'config_version = 1\n[memory]\nlock_memory = false\n[threads.ingest]\npriority = 0\n[threads.accumulator]\npriority = 0\n[threads.payload_worker]\npriority = 0\n' \
       > "$OUT/deadline.toml"
     for sc in ${SYLVA_DOCS_SCENARIOS:-conifer mixed deciduous}; do
       rec="$OUT/sim-$sc/recording.mcap"
@@ -168,6 +168,18 @@ fi
       [ -f "$OUT/deadline-$sc.md" ] && sed -e '1d' "$OUT/deadline-$sc.md"
       echo
     done
+    # Issue 6's 4x target: the 922 s `hectare` walk (sylva simulate --scenario hectare), when
+    # $OUT/sim-hectare/recording.mcap exists.
+    rec="$OUT/sim-hectare/recording.mcap"
+    if [ -f "$rec" ]; then
+      echo "### hectare at 4x real time"
+      echo
+      run "$SYLVA" bench deadline --recording "$rec" --speed 4 \
+        --config "$OUT/deadline.toml" --out "$OUT/deadline-hectare-4x.json"
+      echo
+      [ -f "$OUT/deadline-hectare-4x.md" ] && sed -e '1d' "$OUT/deadline-hectare-4x.md"
+      echo
+    fi
   else
     echo "(not available in this build)"
   fi

@@ -205,6 +205,7 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   capacity_warned_ = false;
   tree_points_warned_ = false;
   counters_ = {};
+  accumulation_ = {};
   reconstruction_backlog_ = false;
   graph_version_ = 0;
   poses_ = PoseGraphView{};

@@ -26,6 +26,10 @@ double ms_between(StampNs from_ns, StampNs to_ns) {
   return static_cast<double>(to_ns - from_ns) / 1e6;
 }
 
+double real_ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // Idle wait of a worker with nothing to do: real time, not the hal::Clock, so that a ManualClock
 // only moves by the work (and injected faults) it is meant to measure.
 void idle_pause() { std::this_thread::sleep_for(std::chrono::microseconds(200)); }
@@ -38,6 +42,7 @@ struct Runtime::Event {
   std::uint32_t slot = 0;  ///< scan, pose-graph or payload slot
   StampNs ingest_ns = 0;   ///< hal::Clock time ingest queued it (the end: the accumulator took it)
   StampedPose pose{};
+  bool last_payload = false;  ///< kPayload: the mission's last (partial) one, at full quality
 };
 
 struct Runtime::ScanSlot {
@@ -247,11 +252,16 @@ void Runtime::ingest_main() {
       scans_dropped_ingest_.store(++report_.scans_dropped_no_slot, std::memory_order_relaxed);
       return;
     }
+    // Counted in use before the free slots are looked at (sequentially consistent, as the
+    // accumulator's push-then-decrement): a slot freed after that look still counts, so a slot
+    // never filled before is only taken when every filled one is in use, and scan_slots_used
+    // never exceeds the high-water mark.
+    const std::size_t in_use = slots_in_use_.fetch_add(1) + 1;
     if (!take_slot(slot)) {
+      slots_in_use_.fetch_sub(1);
       scans_dropped_ingest_.store(++report_.scans_dropped_no_slot, std::memory_order_relaxed);
       return;
     }
-    const std::size_t in_use = slots_in_use_.fetch_add(1, std::memory_order_relaxed) + 1;
     report_.scan_slots_high_water = std::max(report_.scan_slots_high_water, in_use);
     ScanSlot& s = scan_slots_[slot];
     s.header = scan.header;
@@ -403,18 +413,20 @@ void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
     scans_dropped_by_ladder_.store(report_.scans_dropped_by_ladder, std::memory_order_relaxed);
   } else {
     ++report_.scans_fed;
-    const StampNs t0 = clock_->now_ns();
+    // Stage times on the real clock, as Mission's own: a ManualClock (tests) moves by other
+    // threads' injected delays.
+    const auto t0 = std::chrono::steady_clock::now();
     const bool complete = mission_.accumulate_scan(s.header, s.points.span());
-    accumulator_ms_.record(ms_between(t0, clock_->now_ns()));
-    if (complete) hand_over_payload(origin_ns);
+    accumulator_ms_.record(real_ms_since(t0));
+    if (complete) hand_over_payload(origin_ns, false);
   }
   // Back to ingest first, then out of the count: a slot ingest cannot see yet still counts as
   // in use, so the distinct slots ingest ever took never exceed the high-water mark.
   (void)rings_->free_scans.try_push(slot);  // never full: it holds at most scan_slots indices
-  slots_in_use_.fetch_sub(1, std::memory_order_relaxed);
+  slots_in_use_.fetch_sub(1);
 }
 
-void Runtime::hand_over_payload(StampNs origin_ns) {
+void Runtime::hand_over_payload(StampNs origin_ns, bool last) {
   // A free payload slot, most recently freed first (as few slots resident as were ever needed).
   for (;;) {
     std::uint32_t freed = 0;
@@ -426,15 +438,18 @@ void Runtime::hand_over_payload(StampNs origin_ns) {
     idle_pause();  // every slot queued or in work: the mission thread frees one per payload
   }
   const std::uint32_t slot = free_payload_stack_[--free_payload_stack_size_];
-  report_.payload_slots_high_water =
-      std::max(report_.payload_slots_high_water, payload_slots_.size() - free_payload_stack_size_);
-  const StampNs t0 = clock_->now_ns();
+  const auto t0 = std::chrono::steady_clock::now();
   const bool taken = mission_.take_payload(payload_slots_[slot]);
-  const double assembly_ms = ms_between(t0, clock_->now_ns());
-  if (!taken) {  // nothing to process (no odometry at its centre): the counters still travel
-    (void)rings_->free_payloads.try_push(slot);
+  const double assembly_ms = real_ms_since(t0);
+  if (!taken) {
+    // Nothing to process (no scan since the last payload, or no odometry at its centre): the
+    // slot goes back on this thread's own stack (free_payloads has one producer, the mission
+    // thread). The counters are cumulative and travel with the next payload, or reach finish().
+    free_payload_stack_[free_payload_stack_size_++] = slot;
     return;
   }
+  report_.payload_slots_high_water =
+      std::max(report_.payload_slots_high_water, payload_slots_.size() - free_payload_stack_size_);
   assembly_ms_.record(assembly_ms);
   ++report_.payloads_assembled;
   payload_origin_[slot] = origin_ns;
@@ -444,6 +459,7 @@ void Runtime::hand_over_payload(StampNs origin_ns) {
   e.kind = Event::Kind::kPayload;
   e.slot = slot;
   e.ingest_ns = origin_ns;
+  e.last_payload = last;
   forward(e);
 }
 
@@ -514,7 +530,7 @@ void Runtime::accumulator_main() {
   // The end: the scans still held, then the last partial payload (it carries data too).
   const StampNs end_ns = clock_->now_ns();
   release_scans(true);
-  hand_over_payload(options_.lockstep ? clock_->now_ns() : end_ns);
+  hand_over_payload(options_.lockstep ? clock_->now_ns() : end_ns, true);
   report_.accumulator_allocations = alloc_guard::this_thread_steady_state_allocations();
   alloc_guard::leave_steady_state();
   Event end;
@@ -685,7 +701,10 @@ void Runtime::mission_main() {
       }
       case Event::Kind::kPayload: {
         payloads_queued_.fetch_sub(1, std::memory_order_relaxed);
-        if (drop_next_payload_) {  // the ladder's last step: the oldest queued payload goes
+        // The mission's end, as Mission::finish() would: the last partial payload at full
+        // quality, never dropped.
+        if (e.last_payload) mission_.set_degradation({});
+        if (drop_next_payload_ && !e.last_payload) {  // the ladder's last step: the oldest goes
           drop_next_payload_ = false;
           ++report_.payloads_dropped;
           std::fprintf(stderr, "sylva: scheduler: dropped the oldest queued payload (%zu points)\n",

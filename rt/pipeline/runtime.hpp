@@ -46,7 +46,7 @@ namespace sylva {
 struct RuntimeOptions {
   MissionOptions mission{};
   /// Back-pressure instead of dropping (a lockstep replay); payload latency is then measured from
-  /// when the mission thread takes the completing scan, as queueing in lockstep is not real time.
+  /// the payload's hand-over (its assembly included), as queueing in lockstep is not real time.
   bool lockstep = false;
   /// Sensor model and XT32 calibration of the source (the replay reads them from the recording).
   std::string sensor_model = "hesai_xt32";
@@ -76,7 +76,9 @@ struct PayloadReport {
   std::uint64_t payloads_dropped = 0;
 };
 /// Called after each payload once the scheduler has seen its latency, and once more after
-/// Mission::finish(); on the mission thread, with the Mission quiescent (the live view).
+/// Mission::finish(); on the mission thread, with Mission's processing side quiescent (the live
+/// view). Its accumulating side may run meanwhile on the accumulator thread: the hook must not
+/// call accumulator_stats() or buffer_sizes().
 using PayloadHook = std::function<void(Mission&, const PayloadReport&)>;
 
 /// Everything `sylva bench deadline` reports.
@@ -216,7 +218,7 @@ class Runtime {
   void mission_main();
   /// Accumulator thread: the payload the last scan completed into a free slot, then to the
   /// mission thread (waits for a slot when every one is queued or in work).
-  void hand_over_payload(StampNs origin_ns);
+  void hand_over_payload(StampNs origin_ns, bool last);
   /// Accumulator thread: pushes an event to the mission thread, waiting for room.
   void forward(const Event& event);
   /// One of Mission::reconstruct_next() while no message waits; false when no tree was ready.

@@ -94,18 +94,20 @@ TEST(RuntimeConcurrency, IngestReusesTheMostRecentlyFreedScanSlots) {
 }
 
 TEST(RuntimeConcurrency, ASlowPayloadStageDoesNotHoldTheScans) {
-  // Each payload takes 150 ms longer on the mission thread (fault injection) while a payload
-  // completes every 25 ms (0.5 s of data at 20x). The accumulator thread keeps taking the scans
-  // off their 4 slots and queues the payloads instead: with accumulation and processing on one
-  // thread the scans of 6 payloads would wait in 4 slots and be dropped.
+  // Each payload takes 1 s longer on the mission thread (fault injection) while the 30 scans
+  // arrive within 0.75 s (4x real time). The accumulator thread keeps taking the scans off their
+  // 16 slots and queues the payloads instead: with accumulation and processing on one thread the
+  // scans behind the first slowed payload would fill the slots and be dropped. (Slow enough for
+  // the accumulator to keep up under TSan too.)
   SylvaConfig config = small_config();
   config.runtime.scheduler.fault_stage = FaultStage::kPayload;
-  config.runtime.scheduler.fault_delay_ms = 150.0;
+  config.runtime.memory.scan_slots = 16;
+  config.runtime.scheduler.fault_delay_ms = 1000.0;
   config.runtime.scheduler.fault_first_payload = 0;
   config.runtime.scheduler.fault_payload_count = 0;  // every payload
   config.runtime.scheduler.payload_queue_depth = 8;  // room for all the payloads of this test
   hal::SteadyClock clock;
-  test::SyntheticSource source(30, &clock, 20.0);
+  test::SyntheticSource source(30, &clock, 4.0);
   Runtime runtime;
   ASSERT_TRUE(runtime.configure(config, {}, source, source, clock));
   ASSERT_TRUE(runtime.start());
