@@ -11,12 +11,18 @@ void GridIndex::configure(std::size_t max_points) {
   capacity_ = max_points;
   const std::size_t table = table_size_for(max_points);
   mask_ = static_cast<std::uint32_t>(table - 1);
-  for (auto* v : {&x_, &y_, &z_}) v->assign(max_points, 0.0f);
-  for (auto* v : {&cx_, &cy_, &cz_}) v->assign(max_points, 0);
-  indexed_.assign(max_points, 0);
-  bucket_start_.assign(table + 1, 0);
-  sorted_.assign(max_points, 0);
-  sorted_points_.assign(max_points, SortedPoint{0.0f, 0.0f, 0.0f, 0, 0, 0});
+  // Every array is written by a build before a query reads it: sized without touching them, so
+  // only the pages the largest build reaches become resident (not the whole capacity).
+  const auto scratch = [](auto& buffer, std::size_t n) {
+    buffer.allocate(n);
+    (void)buffer.try_resize_for_overwrite(n);
+  };
+  for (auto* v : {&x_, &y_, &z_}) scratch(*v, max_points);
+  for (auto* v : {&cx_, &cy_, &cz_}) scratch(*v, max_points);
+  scratch(indexed_, max_points);
+  scratch(bucket_start_, table + 1);
+  scratch(sorted_, max_points);
+  scratch(sorted_points_, max_points);
   size_ = 0;
 }
 

@@ -22,6 +22,7 @@
 
 #include "core/algo/circle_fit.hpp"
 #include "core/base/buffer_bytes.hpp"
+#include "core/base/fixed_vector.hpp"
 #include "core/base/types.hpp"
 
 namespace sylva {
@@ -111,16 +112,16 @@ class GridIndex {
   std::uint32_t mask_ = 0;
   std::int32_t min_cell_[3] = {0, 0, 0};
   std::int32_t max_cell_[3] = {0, 0, 0};
-  std::vector<float> x_, y_, z_;
-  std::vector<std::int32_t> cx_, cy_, cz_;
-  std::vector<std::uint8_t> indexed_;
-  std::vector<std::uint32_t> bucket_start_;  // table size + 1
-  std::vector<std::uint32_t> sorted_;        // point indices by bucket
+  FixedVector<float> x_, y_, z_;
+  FixedVector<std::int32_t> cx_, cy_, cz_;
+  FixedVector<std::uint8_t> indexed_;
+  FixedVector<std::uint32_t> bucket_start_;  // table size + 1
+  FixedVector<std::uint32_t> sorted_;        // point indices by bucket
   struct SortedPoint {
     float x, y, z;
     std::int32_t cx, cy, cz;
   };
-  std::vector<SortedPoint> sorted_points_;  // the points in sorted_ order
+  FixedVector<SortedPoint> sorted_points_;  // the points in sorted_ order
 };
 
 template <typename Fn>

@@ -97,6 +97,18 @@ class FixedVector {
     return true;
   }
 
+  /// Grows to `count` elements without writing the new ones, for scratch that is always written
+  /// before it is read: the pages become resident only as far as the work reaches, where
+  /// try_resize (or std::vector::assign) would touch the whole capacity at start-up. For
+  /// trivially copyable, trivially destructible (implicit-lifetime) element types only; false
+  /// when count > capacity().
+  [[nodiscard]] bool try_resize_for_overwrite(std::size_t count) noexcept
+      requires(std::is_trivially_copyable_v<T>&& std::is_trivially_destructible_v<T>) {
+    if (count > capacity_) return false;
+    size_ = count;
+    return true;
+  }
+
   [[nodiscard]] std::size_t size() const noexcept { return size_; }
   [[nodiscard]] std::size_t capacity() const noexcept { return capacity_; }
   [[nodiscard]] bool empty() const noexcept { return size_ == 0; }

@@ -143,13 +143,19 @@ Status PayloadSegmenter::configure(const MethodConfig& config, std::size_t max_p
     lane_fitters_.push_back(
         make_circle_fitter(config.reconstruction.fitter, config.rht, slice_points));
   }
-  work_.assign(max_points, Point3f{});
-  source_.assign(max_points, 0);
+  // The per-point scratch is written before it is read: sized without touching it, so a payload
+  // smaller than max_points leaves the rest of the pages untouched (not resident).
+  const auto scratch = [max_points](auto& buffer) {
+    buffer.allocate(max_points);
+    (void)buffer.try_resize_for_overwrite(max_points);
+  };
+  scratch(work_);
+  scratch(source_);
   band_.assign(band_capacity_, Point3f{});
-  labels_.assign(max_points, 0);
-  cluster_points_.assign(max_points, Point3f{});
-  cluster_indices_.assign(max_points, 0);
-  normalised_of_.assign(max_points, 0);
+  scratch(labels_);
+  scratch(cluster_points_);
+  scratch(cluster_indices_);
+  scratch(normalised_of_);
   slice_.allocate(slice_points);
   lane_slices_.clear();
   lane_slices_.resize(lanes - 1);

@@ -145,14 +145,14 @@ class PayloadSegmenter {
   std::unique_ptr<CircleFitter> fitter_;
   // Per point of capacity. work_ holds the payload in G, then (compacted in place) the
   // height-normalised non-ground points; source_ maps those back to input indices.
-  std::vector<Point3f> work_;
-  std::vector<std::uint32_t> source_;
+  FixedVector<Point3f> work_;
+  FixedVector<std::uint32_t> source_;
   std::vector<Point3f> band_;            ///< one band's points (band capacity)
-  std::vector<std::int32_t> labels_;     ///< DBSCAN labels of a band, then axis labels
+  FixedVector<std::int32_t> labels_;     ///< DBSCAN labels of a band, then axis labels
   std::vector<std::uint32_t> offsets_;   ///< cluster sizes -> ends (counting sort; band capacity)
-  std::vector<Point3f> cluster_points_;  ///< a band's points sorted by cluster, then the output
-  std::vector<std::uint32_t> cluster_indices_;
-  std::vector<std::uint32_t> normalised_of_;  ///< per output point: its index in work_
+  FixedVector<Point3f> cluster_points_;  ///< a band's points sorted by cluster, then the output
+  FixedVector<std::uint32_t> cluster_indices_;
+  FixedVector<std::uint32_t> normalised_of_;  ///< per output point: its index in work_
   FixedVector<Point2f> slice_;                ///< the breast-height slice of one cluster (lane 0)
   std::size_t cluster_point_count_ = 0;
   FixedVector<CylinderCandidate> candidates_;

@@ -528,10 +528,16 @@ std::uint32_t Mission::reconstruct_ready(bool all) {
     if (!t.alive) continue;
     if (t.reconstructed) continue;
     if (!all && !tree_manager_.needs_reconstruction(t.id, poses_)) continue;
-    // The budget: the trees left keep reconstructed = false and are taken up by the next call.
-    if (budget_s > 0.0 && attempted > 0 && elapsed_ms(start) >= budget_s * 1e3) {
-      ++counters_.reconstruction_budget_cuts;
-      break;
+    // The budget: the trees left keep reconstructed = false and are taken up by the next call
+    // (or while idle). A payload waiting behind the pass cuts it short as well.
+    if (budget_s > 0.0 && attempted > 0) {
+      const bool yield = degradation_.yield_while_nonzero != nullptr &&
+                         degradation_.yield_while_nonzero->load(std::memory_order_relaxed) > 0;
+      if (yield || elapsed_ms(start) >= budget_s * 1e3) {
+        ++counters_.reconstruction_budget_cuts;
+        if (yield) ++counters_.reconstruction_yields;
+        break;
+      }
     }
     ++attempted;
     if (reconstruct_tree(t.id)) ++done;
@@ -788,6 +794,7 @@ Status Mission::write_timings(const std::string& directory) const {
           << ", \"scans_skipped_resumed\": " << c.scans_skipped_resumed
           << ", \"band_points_thinned\": " << c.band_points_thinned
           << ", \"reconstruction_budget_cuts\": " << c.reconstruction_budget_cuts
+          << ", \"reconstruction_yields\": " << c.reconstruction_yields
           << ", \"clusters_left_out\": " << c.clusters_left_out
           << ", \"idle_reconstructions\": " << c.idle_reconstructions
           << ", \"rigid_follows\": " << c.rigid_follows << "}\n}\n";

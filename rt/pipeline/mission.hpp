@@ -9,6 +9,7 @@
 // in core. Not thread-safe: the runtime splits it across threads stage by stage.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -111,6 +112,8 @@ struct MissionCounters {
   std::uint64_t scans_skipped_resumed = 0;  ///< scans a resumed mission had already processed
   std::uint64_t band_points_thinned = 0;    ///< left out of bands over segmentation.max_band_points
   std::uint64_t reconstruction_budget_cuts = 0;  ///< payloads whose reconstructions hit the budget
+  /// Passes after a payload that stopped early because a payload was waiting (of the cuts above).
+  std::uint64_t reconstruction_yields = 0;
   /// Clusters left out of a reconstruction: over reconstruction.max_tree_points.
   std::uint64_t clusters_left_out = 0;
   std::uint64_t idle_reconstructions = 0;  ///< by reconstruct_next(), between messages
@@ -163,6 +166,10 @@ struct MissionDegradation {
   /// A realignment that moves a reconstructed tree's clusters all by one translation moves its
   /// result with them instead of reconstructing it (TreeManager::realign, follow_rigid_moves).
   bool follow_rigid_moves = false;
+  /// With a reconstruction budget: the pass after a payload also stops (after at least one tree)
+  /// while this counter is non-zero — the runtime's payloads waiting behind it — so a queued
+  /// payload waits for one tree, not for the whole budget. Null: never.
+  const std::atomic<std::size_t>* yield_while_nonzero = nullptr;
 };
 
 /// One processed payload as the Tree Manager received it: what the tree store keeps

@@ -262,7 +262,9 @@ void Runtime::ingest_main() {
       scans_dropped_ingest_.store(++report_.scans_dropped_no_slot, std::memory_order_relaxed);
       return;
     }
-    report_.scan_slots_high_water = std::max(report_.scan_slots_high_water, in_use);
+    // (A lockstep wait for a free slot holds the count one above the slots: capped.)
+    report_.scan_slots_high_water =
+        std::max(report_.scan_slots_high_water, std::min(in_use, scan_slots_.size()));
     ScanSlot& s = scan_slots_[slot];
     s.header = scan.header;
     s.points.clear();
@@ -551,6 +553,7 @@ void Runtime::apply_degradation() {
   d.reconstruction_budget_s =
       options_.lockstep ? 0.0 : config_.runtime.scheduler.reconstruction_budget_s;
   d.follow_rigid_moves = !options_.lockstep && config_.runtime.scheduler.follow_rigid_moves;
+  d.yield_while_nonzero = options_.lockstep ? nullptr : &payloads_queued_;
   mission_.set_degradation(d);
 }
 

@@ -4,6 +4,7 @@
 // reconstruct_next() in idle time).
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -84,6 +85,37 @@ TEST(MissionBudget, ReconstructionsStopAtTheBudgetAndTheRestFollow) {
       EXPECT_DOUBLE_EQ(a.traits.dbh_m, b.traits.dbh_m) << "tree " << t;
     }
   }
+}
+
+TEST(MissionBudget, APayloadWaitingBehindThePassCutsItShort) {
+  const CoveredPayload scene;
+  SylvaConfig config = config_for(scene);
+  // A budget far beyond the pass: without a waiting payload every covered stem is done.
+  MissionDegradation d;
+  d.reconstruction_budget_s = 1000.0;
+  std::atomic<std::size_t> waiting{0};
+  d.yield_while_nonzero = &waiting;
+  Mission idle_queue;
+  ASSERT_TRUE(idle_queue.configure(config));
+  idle_queue.set_degradation(d);
+  add_scene(idle_queue, scene);
+  const std::uint32_t all = idle_queue.timings().back().reconstructions;
+  ASSERT_GE(all, 10u);
+  EXPECT_EQ(idle_queue.counters().reconstruction_yields, 0u);
+  // A payload waits: one tree, then the pass yields (counted as a cut and as a yield).
+  waiting.store(1);
+  Mission busy_queue;
+  ASSERT_TRUE(busy_queue.configure(config));
+  busy_queue.set_degradation(d);
+  add_scene(busy_queue, scene);
+  EXPECT_EQ(busy_queue.timings().back().reconstructions, 1u);
+  EXPECT_EQ(busy_queue.counters().reconstruction_yields, 1u);
+  EXPECT_EQ(busy_queue.counters().reconstruction_budget_cuts, 1u);
+  // The rest follow at the end: the same trees.
+  busy_queue.set_degradation({});
+  busy_queue.finish();
+  idle_queue.finish();
+  EXPECT_EQ(reconstructed_count(busy_queue), reconstructed_count(idle_queue));
 }
 
 TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
