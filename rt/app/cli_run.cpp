@@ -7,7 +7,7 @@
 // Signals: the first SIGTERM or SIGINT stops ingest; what is queued is processed, Mission::finish()
 // runs, timings.json and the marteloscope exports are written, then exit 0. A second one exits
 // at once (status 143). Under systemd (Type=notify) READY=1 follows start-up, WATCHDOG=1 is sent
-// only while both workers make progress, STOPPING=1 precedes the final flush.
+// only while every worker makes progress, STOPPING=1 precedes the final flush.
 //
 // --store DIR: every payload is recorded durably in a tree store (StoreRecorder). A daemon that
 // starts on a store whose mission did not end (a crash, a power loss, SIGKILL) resumes it:
