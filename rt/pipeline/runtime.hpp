@@ -46,7 +46,8 @@ namespace sylva {
 struct RuntimeOptions {
   MissionOptions mission{};
   /// Back-pressure instead of dropping (a lockstep replay); payload latency is then measured from
-  /// the payload's hand-over (its assembly included), as queueing in lockstep is not real time.
+  /// when the mission thread takes the payload, its assembly added back (the wait in the queue
+  /// left out), as queueing in lockstep is not real time.
   bool lockstep = false;
   /// Sensor model and XT32 calibration of the source (the replay reads them from the recording).
   std::string sensor_model = "hesai_xt32";
