@@ -31,18 +31,20 @@ double real_ms_since(std::chrono::steady_clock::time_point t0) {
 }
 
 // Idle wait of a worker with nothing to do: real time, not the hal::Clock, so that a ManualClock
-// only moves by the work (and injected faults) it is meant to measure.
-void idle_pause() { std::this_thread::sleep_for(std::chrono::microseconds(200)); }
+// only moves by the work (and injected faults) it is meant to measure. 1 ms: at most that much
+// added to a scan's (100 ms apart) or a payload's way through, and ~1000 wake-ups a second per
+// idle worker (200 us cost ~0.03 cores with two polling workers, docs/RUNTIME.md).
+void idle_pause() { std::this_thread::sleep_for(std::chrono::milliseconds(1)); }
 
 }  // namespace
 
 struct Runtime::Event {
   enum class Kind : std::uint8_t { kScan, kOdometry, kGraph, kPayload, kEnd };
   Kind kind = Kind::kEnd;
-  std::uint32_t slot = 0;  ///< scan, pose-graph or payload slot
+  bool last_payload = false;  ///< kPayload: the mission's last (partial) one, at full quality
+  std::uint32_t slot = 0;     ///< scan, pose-graph or payload slot
   StampNs ingest_ns = 0;   ///< hal::Clock time ingest queued it (the end: the accumulator took it)
   StampedPose pose{};
-  bool last_payload = false;  ///< kPayload: the mission's last (partial) one, at full quality
 };
 
 struct Runtime::ScanSlot {
