@@ -43,7 +43,7 @@ struct Runtime::Event {
   Kind kind = Kind::kEnd;
   bool last_payload = false;  ///< kPayload: the mission's last (partial) one, at full quality
   std::uint32_t slot = 0;     ///< scan, pose-graph or payload slot
-  StampNs ingest_ns = 0;   ///< hal::Clock time ingest queued it (the end: the accumulator took it)
+  StampNs ingest_ns = 0;  ///< hal::Clock time ingest queued it (the end: the accumulator took it)
   StampedPose pose{};
 };
 
