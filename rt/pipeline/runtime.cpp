@@ -125,13 +125,10 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
     mission_.allocate_payload(payload_slots_[i]);
     (void)rings_->free_payloads.try_push(i);
   }
-  payload_origin_.assign(payload_slots, 0);
   payload_assembly_ms_.assign(payload_slots, 0.0);
-  free_payload_stack_.assign(payload_slots, 0);
-  free_payload_stack_size_ = 0;
+  free_payload_slots_.reset(payload_slots);
   scan_slots_ = std::vector<ScanSlot>(m.scan_slots);
-  free_stack_ = std::vector<std::uint32_t>(m.scan_slots);
-  free_stack_size_ = 0;
+  free_scan_slots_.reset(m.scan_slots);
   slot_used_ = std::vector<bool>(m.scan_slots, false);
   for (std::uint32_t i = 0; i < m.scan_slots; ++i) {
     scan_slots_[i].points.allocate(m.max_points_per_scan);
@@ -226,20 +223,13 @@ void Runtime::ingest_main() {
         std::max(report_.event_ring_high_water, rings.events.size_approx());
     return true;
   };
-  // Free slots come back in the order they were freed; ingest stacks them and takes the most
-  // recently freed, so the slots in use cycle through as few slots as the queue ever needed
-  // (their pages resident) instead of through all of them in turn.
+  // The most recently freed slot (FreeSlots), so the slots in use cycle through as few slots as
+  // the queue ever needed instead of through all of them in turn.
   const auto take_slot = [&](std::uint32_t& slot) {
-    for (;;) {
-      std::uint32_t freed = 0;
-      while (free_stack_size_ < free_stack_.size() && rings.free_scans.try_pop(freed)) {
-        free_stack_[free_stack_size_++] = freed;
-      }
-      if (free_stack_size_ > 0) break;
+    while (!free_scan_slots_.take(rings.free_scans, slot)) {
       if (!options_.lockstep || stop_requested_.load(std::memory_order_acquire)) return false;
       idle_pause();
     }
-    slot = free_stack_[--free_stack_size_];
     if (!slot_used_[slot]) {
       slot_used_[slot] = true;
       ++report_.scan_slots_used;
@@ -404,8 +394,8 @@ StampNs Runtime::origin_of(const Event& event) {
 }
 
 void Runtime::forward(const Event& event) {
-  // Waits rather than drops: the mission thread takes odometry and graph events quickly, and
-  // waiting here only holds scans in their slots (where the slot safeguard watches).
+  // Waits rather than drops: the mission thread takes odometry and graph events quickly; while
+  // this waits, scans wait in their slots (the slot safeguard runs only when scans are taken).
   while (!rings_->payloads.try_push(event)) idle_pause();
 }
 
@@ -432,16 +422,10 @@ void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
 
 void Runtime::hand_over_payload(StampNs origin_ns, bool last) {
   // A free payload slot, most recently freed first (as few slots resident as were ever needed).
-  for (;;) {
-    std::uint32_t freed = 0;
-    while (free_payload_stack_size_ < free_payload_stack_.size() &&
-           rings_->free_payloads.try_pop(freed)) {
-      free_payload_stack_[free_payload_stack_size_++] = freed;
-    }
-    if (free_payload_stack_size_ > 0) break;
+  std::uint32_t slot = 0;
+  while (!free_payload_slots_.take(rings_->free_payloads, slot)) {
     idle_pause();  // every slot queued or in work: the mission thread frees one per payload
   }
-  const std::uint32_t slot = free_payload_stack_[--free_payload_stack_size_];
   const auto t0 = std::chrono::steady_clock::now();
   const bool taken = mission_.take_payload(payload_slots_[slot]);
   const double assembly_ms = real_ms_since(t0);
@@ -449,14 +433,13 @@ void Runtime::hand_over_payload(StampNs origin_ns, bool last) {
     // Nothing to process (no scan since the last payload, or no odometry at its centre): the
     // slot goes back on this thread's own stack (free_payloads has one producer, the mission
     // thread). The counters are cumulative and travel with the next payload, or reach finish().
-    free_payload_stack_[free_payload_stack_size_++] = slot;
+    free_payload_slots_.put_back(slot);
     return;
   }
-  report_.payload_slots_high_water =
-      std::max(report_.payload_slots_high_water, payload_slots_.size() - free_payload_stack_size_);
+  report_.payload_slots_high_water = std::max(report_.payload_slots_high_water,
+                                              payload_slots_.size() - free_payload_slots_.free());
   assembly_ms_.record(assembly_ms);
   ++report_.payloads_assembled;
-  payload_origin_[slot] = origin_ns;
   payload_assembly_ms_[slot] = assembly_ms;
   payloads_queued_.fetch_add(1, std::memory_order_relaxed);
   Event e;
@@ -720,7 +703,7 @@ void Runtime::mission_main() {
           const StampNs origin_ns =
               options_.lockstep
                   ? clock_->now_ns() - static_cast<StampNs>(payload_assembly_ms_[e.slot] * 1e6)
-                  : payload_origin_[e.slot];
+                  : e.ingest_ns;  // the completing scan's arrival
           const std::size_t before = mission_.timings().size();
           mission_.add_completed_payload(payload_slots_[e.slot]);
           if (mission_.timings().size() != before) observe_payloads(origin_ns);

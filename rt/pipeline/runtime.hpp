@@ -214,6 +214,32 @@ class Runtime {
   struct ScanSlot;
   struct GraphSlot;
   struct Rings;
+  /// Free slot indices, which come back through an SpscRing in the order they were freed, handed
+  /// out most recently freed first: only as many slots are ever filled (their pages resident) as
+  /// were in use at once. Owned by the ring's consumer thread.
+  class FreeSlots {
+   public:
+    void reset(std::size_t slots) {
+      stack_.assign(slots, 0);
+      size_ = 0;
+    }
+    /// Takes what the ring returned, then the most recently freed slot; false when none is free.
+    template <typename Ring>
+    bool take(Ring& ring, std::uint32_t& slot) noexcept {
+      std::uint32_t freed = 0;
+      while (size_ < stack_.size() && ring.try_pop(freed)) stack_[size_++] = freed;
+      if (size_ == 0) return false;
+      slot = stack_[--size_];
+      return true;
+    }
+    /// A taken slot that was not used goes back on top.
+    void put_back(std::uint32_t slot) noexcept { stack_[size_++] = slot; }
+    [[nodiscard]] std::size_t free() const noexcept { return size_; }
+
+   private:
+    std::vector<std::uint32_t> stack_;
+    std::size_t size_ = 0;
+  };
   void ingest_main();
   void accumulator_main();
   void mission_main();
@@ -247,16 +273,13 @@ class Runtime {
   std::vector<StampedPose> odometry_batch_;
   std::vector<StampedPose> graph_scratch_;
   // Ingest thread state: free scan slots, most recently freed on top (see take_slot).
-  std::vector<std::uint32_t> free_stack_;
-  std::size_t free_stack_size_ = 0;
+  FreeSlots free_scan_slots_;
   std::vector<bool> slot_used_;  // per scan slot: ingest has taken it at least once
   // Payload slots: the queue between the accumulator and mission threads.
   std::vector<CompletedPayload> payload_slots_;
-  std::vector<StampNs> payload_origin_;      // per payload slot: when its latency starts
   std::vector<double> payload_assembly_ms_;  // per payload slot: take_payload's time
   // Accumulator thread state.
-  std::vector<std::uint32_t> free_payload_stack_;  // most recently freed on top
-  std::size_t free_payload_stack_size_ = 0;
+  FreeSlots free_payload_slots_;
   std::vector<std::uint32_t> pending_;   // scan slots waiting for odometry (a FIFO)
   std::vector<StampNs> pending_origin_;  // per scan slot: when its latency starts
   std::size_t pending_head_ = 0;
