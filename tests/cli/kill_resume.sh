@@ -48,7 +48,9 @@ for i in $(seq 1 "$kills"); do
   wait $pid 2>/dev/null
   status=$?
   if [ $status -eq 0 ]; then
-    # The run ended the mission before the kill came: the next run begins a new one.
+    # The run ended the mission before the kill came: the next run begins a new one. It may have
+    # resumed a stored mission first, which counts (the kill times are random).
+    grep -q "resumed the mission" "$work/run_$i.log" && resumed_runs=$((resumed_runs + 1))
     echo "kill $i: came after the mission's end (exit 0): a new mission begins"
     completed=$((completed + 1)) before=0
     continue
