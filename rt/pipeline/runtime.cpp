@@ -421,6 +421,10 @@ void Runtime::feed_scan(std::uint32_t slot, StampNs origin_ns) {
 }
 
 void Runtime::hand_over_payload(StampNs origin_ns, bool last) {
+  // Counted as queued from here, before the wait for a slot and the assembly: the mission thread
+  // starts no idle-time reconstruction while a payload is on its way, and a budgeted pass yields
+  // to it (on one thread the assembly kept the mission from starting one).
+  payloads_queued_.fetch_add(1, std::memory_order_relaxed);
   // A free payload slot, most recently freed first (as few slots resident as were ever needed).
   std::uint32_t slot = 0;
   while (!free_payload_slots_.take(rings_->free_payloads, slot)) {
@@ -434,6 +438,7 @@ void Runtime::hand_over_payload(StampNs origin_ns, bool last) {
     // slot goes back on this thread's own stack (free_payloads has one producer, the mission
     // thread). The counters are cumulative and travel with the next payload, or reach finish().
     free_payload_slots_.put_back(slot);
+    payloads_queued_.fetch_sub(1, std::memory_order_relaxed);
     return;
   }
   report_.payload_slots_high_water = std::max(report_.payload_slots_high_water,
@@ -441,7 +446,6 @@ void Runtime::hand_over_payload(StampNs origin_ns, bool last) {
   assembly_ms_.record(assembly_ms);
   ++report_.payloads_assembled;
   payload_assembly_ms_[slot] = assembly_ms;
-  payloads_queued_.fetch_add(1, std::memory_order_relaxed);
   Event e;
   e.kind = Event::Kind::kPayload;
   e.slot = slot;
@@ -666,7 +670,10 @@ void Runtime::mission_main() {
       // Idle: one ready tree at a time (the budget's leftovers, realigned trees), so that the
       // next message waits for one reconstruction at most. Not in lockstep, which must equal
       // `sylva process` call for call.
-      if (!options_.lockstep && reconstruct_when_idle()) continue;
+      if (!options_.lockstep && payloads_queued_.load(std::memory_order_relaxed) == 0 &&
+          reconstruct_when_idle()) {
+        continue;
+      }
       idle_pause();
       continue;
     }

@@ -248,7 +248,8 @@ class Runtime {
   void hand_over_payload(StampNs origin_ns, bool last);
   /// Accumulator thread: pushes an event to the mission thread, waiting for room.
   void forward(const Event& event);
-  /// One of Mission::reconstruct_next() while no message waits; false when no tree was ready.
+  /// One of Mission::reconstruct_next() while no message waits and no payload is on its way;
+  /// false when no tree was ready.
   bool reconstruct_when_idle();
   // Mission thread helpers.
   void release_scans(bool all);
@@ -302,7 +303,7 @@ class Runtime {
   std::atomic<std::uint64_t> accumulator_heartbeat_{0};
   std::atomic<bool> accumulator_done_{false};
   std::atomic<std::uint64_t> mission_heartbeat_{0};
-  std::atomic<std::size_t> payloads_queued_{0};  // handed over, not yet taken by the mission
+  std::atomic<std::size_t> payloads_queued_{0};  // being assembled or queued, not yet taken
   std::atomic<std::uint64_t> scans_dropped_by_ladder_{0};  // mirror of report_'s, for the hook
   std::atomic<bool> finished_{false};
   std::atomic<std::uint64_t> scans_dropped_ingest_{0};  // mirror of report_'s, for the hook
