@@ -12,6 +12,7 @@ void Octree::configure(std::size_t max_points, std::size_t leaf_size, int max_de
   leaf_size_ = std::max<std::size_t>(leaf_size, 1);
   max_depth_ = std::clamp(max_depth, 0, kMaxDepthLimit);
   points_.assign(max_points, Point3f{});
+  sorted_points_.assign(max_points, Point3f{});
   order_.assign(max_points, 0);
   scratch_.assign(max_points, 0);
   nodes_.assign(max_points * static_cast<std::size_t>(max_depth_ + 1) + 1, Node{});
@@ -47,8 +48,11 @@ bool Octree::build(std::span<const Point3f> points) {
   root.begin = 0;
   root.end = static_cast<std::uint32_t>(size_);
   std::fill(std::begin(root.children), std::end(root.children), -1);
+  root.leaf = true;
   node_count_ = 1;
   split(0, 0);
+  // The points in node order: a leaf's scan reads them contiguously.
+  for (std::size_t s = 0; s < size_; ++s) sorted_points_[s] = points_[order_[s]];
   return true;
 }
 
@@ -84,7 +88,9 @@ void Octree::split(std::uint32_t node_index, int depth) {
     child.begin = node.begin + start[o];
     child.end = node.begin + start[o + 1];
     std::fill(std::begin(child.children), std::end(child.children), -1);
+    child.leaf = true;
     nodes_[node_index].children[o] = static_cast<std::int32_t>(child_index);
+    nodes_[node_index].leaf = false;
     split(child_index, depth + 1);
   }
 }
@@ -94,7 +100,7 @@ std::uint32_t Octree::query(const Point3f& q, float radius, double* sum) const {
   if (size_ == 0 || !(radius >= 0.0f)) return 0;
   const float r2 = radius * radius;
   const float qc[3] = {q.x_m, q.y_m, q.z_m};
-  std::array<std::uint32_t, 7 * kMaxDepthLimit + 16> stack{};
+  std::array<std::uint32_t, 7 * kMaxDepthLimit + 16> stack;  // not cleared: read only below top
   std::size_t top = 0;
   stack[top++] = 0;
   std::uint32_t count = 0;
@@ -119,15 +125,13 @@ std::uint32_t Octree::query(const Point3f& q, float radius, double* sum) const {
       far2 += (d + loose_half) * (d + loose_half);
     }
     if (near2 > r2) continue;
-    bool leaf = true;
-    for (std::int32_t c : node.children) leaf = leaf && c < 0;
     if (far2 <= r2 && !kSum) {  // the whole cube is inside the sphere
       count += node.end - node.begin;
       continue;
     }
-    if (leaf) {
+    if (node.leaf) {
       for (std::uint32_t s = node.begin; s < node.end; ++s) {
-        const Point3f& p = points_[order_[s]];
+        const Point3f& p = sorted_points_[s];
         const float dx = p.x_m - qc[0], dy = p.y_m - qc[1], dz = p.z_m - qc[2];
         if (dx * dx + dy * dy + dz * dz <= r2) take(order_[s]);
       }

@@ -61,7 +61,8 @@ class Octree {
     float half;
     std::uint32_t begin;  // range in order_
     std::uint32_t end;
-    std::int32_t children[8];  // -1: no child; all -1: leaf
+    std::int32_t children[8];  // -1: no child
+    bool leaf;                 // every child -1
   };
   void split(std::uint32_t node, int depth);
   template <bool kSum>
@@ -73,6 +74,7 @@ class Octree {
   std::size_t size_ = 0;
   std::size_t node_count_ = 0;
   std::vector<Point3f> points_;
+  std::vector<Point3f> sorted_points_;  // points_[order_[s]]: a node's points contiguous
   std::vector<std::uint32_t> order_;    // point indices, grouped by node
   std::vector<std::uint32_t> scratch_;  // for the octant counting sort
   std::vector<Node> nodes_;
