@@ -172,10 +172,53 @@ float GridIndex::kth_neighbour_distance(std::uint32_t self, std::size_t k,
   std::size_t have = 0;
   const std::int32_t qx = cx_[self], qy = cy_[self], qz = cz_[self];
   const float x = x_[self], y = y_[self], z = z_[self];
+  const float q[3] = {x, y, z};
+  const std::int32_t qc[3] = {qx, qy, qz};
+  // A cell's points lie at least `gap` from the query (per axis: to the cell's near face). The
+  // gap is shortened by a margin far above float rounding (of the cell assignment and of d^2), so
+  // skipping a cell whose gap^2 is not below the k-th d^2 so far never skips a point that would
+  // have been taken: the answer is the one of visiting every cell.
+  const float margin = cell_m_ * 1e-3f + 1e-6f * std::max({std::abs(x), std::abs(y), std::abs(z)});
+  const auto gap2 = [&](std::int32_t gx, std::int32_t gy, std::int32_t gz) {
+    const std::int32_t g[3] = {gx, gy, gz};
+    float sum = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+      if (g[a] == qc[a]) continue;
+      const float face = static_cast<float>(g[a] > qc[a] ? g[a] : g[a] + 1) * cell_m_;
+      const float d = std::max(0.0f, std::abs(face - q[a]) - margin);
+      sum += d * d;
+    }
+    return sum;
+  };
+  const auto scan_cell = [&](std::int32_t gx, std::int32_t gy, std::int32_t gz) {
+    const std::uint32_t b = bucket_of(gx, gy, gz);
+    // The sorted copies keep a bucket's points contiguous: the scan reads memory in order.
+    for (std::uint32_t s = bucket_start_[b]; s < bucket_start_[b + 1]; ++s) {
+      const SortedPoint& sp = sorted_points_[s];
+      if (sp.cx != gx || sp.cy != gy || sp.cz != gz || sorted_[s] == self) continue;
+      const float ddx = sp.x - x, ddy = sp.y - y, ddz = sp.z - z;
+      const float d2 = ddx * ddx + ddy * ddy + ddz * ddz;
+      if (have == k && d2 >= best[k - 1]) continue;
+      std::size_t pos = (have < k) ? have++ : k - 1;
+      while (pos > 0 && best[pos - 1] > d2) {
+        best[pos] = best[pos - 1];
+        --pos;
+      }
+      best[pos] = d2;
+    }
+  };
+  // A shell's cells nearest first, so that the far ones are skipped (small shells only).
+  struct ShellCell {
+    float gap2;
+    std::int32_t gx, gy, gz;
+  };
+  std::array<ShellCell, 64> shell;
   const std::int32_t span_cells = std::max(
       {max_cell_[0] - min_cell_[0], max_cell_[1] - min_cell_[1], max_cell_[2] - min_cell_[2]});
   for (std::int32_t ring = 0; ring <= span_cells; ++ring) {
     const std::int32_t zr = planar_ ? 0 : ring;
+    std::size_t cells = 0;
+    bool sorted = true;
     for (std::int32_t dz = -zr; dz <= zr; ++dz) {
       for (std::int32_t dy = -ring; dy <= ring; ++dy) {
         for (std::int32_t dx = -ring; dx <= ring; ++dx) {
@@ -186,23 +229,27 @@ float GridIndex::kth_neighbour_distance(std::uint32_t self, std::size_t k,
               gz < min_cell_[2] || gz > max_cell_[2]) {
             continue;
           }
-          const std::uint32_t b = bucket_of(gx, gy, gz);
-          // The sorted copies keep a bucket's points contiguous: the scan reads memory in order.
-          for (std::uint32_t s = bucket_start_[b]; s < bucket_start_[b + 1]; ++s) {
-            const SortedPoint& sp = sorted_points_[s];
-            if (sp.cx != gx || sp.cy != gy || sp.cz != gz || sorted_[s] == self) continue;
-            const float ddx = sp.x - x, ddy = sp.y - y, ddz = sp.z - z;
-            const float d2 = ddx * ddx + ddy * ddy + ddz * ddz;
-            if (have == k && d2 >= best[k - 1]) continue;
-            std::size_t pos = (have < k) ? have++ : k - 1;
-            while (pos > 0 && best[pos - 1] > d2) {
-              best[pos] = best[pos - 1];
-              --pos;
-            }
-            best[pos] = d2;
+          const float g2 = ring == 0 ? 0.0f : gap2(gx, gy, gz);
+          if (have == k && g2 >= best[k - 1]) continue;
+          if (cells < shell.size()) {
+            shell[cells++] = ShellCell{g2, gx, gy, gz};
+          } else {
+            sorted = false;  // a large 3-D shell: visited as met, each cell still tested
+            scan_cell(gx, gy, gz);
           }
         }
       }
+    }
+    if (sorted) {
+      std::sort(shell.begin(), shell.begin() + static_cast<std::ptrdiff_t>(cells),
+                [](const ShellCell& a, const ShellCell& b) { return a.gap2 < b.gap2; });
+    }
+    for (std::size_t c = 0; c < cells; ++c) {
+      if (have == k && shell[c].gap2 >= best[k - 1]) {
+        if (sorted) break;  // the rest are as far or farther
+        continue;
+      }
+      scan_cell(shell[c].gx, shell[c].gy, shell[c].gz);
     }
     // Every point not yet visited lies at least `ring` whole cells away.
     const float reach = static_cast<float>(ring) * cell_m_;

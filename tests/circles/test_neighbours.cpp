@@ -183,6 +183,33 @@ TEST(GridIndex, KthNeighbourDistanceMatchesBruteForce) {
           << "capped, q " << q << " k " << k;
     }
   }
+  // Bit for bit: the cells the search skips (nearest-first, by their gap) hold nothing it would
+  // have taken, so the answer is the float k-th d^2 of a full scan, on a fine grid (rings grow),
+  // on a coarse one, and far from the origin (rounding of the cell assignment).
+  for (const float offset : {0.0f, 350.0f}) {
+    std::vector<Point2f> moved = points;
+    for (auto& p : moved) p = {p.x_m + offset, p.y_m - offset};
+    for (const float cell : {0.004f, 0.02f, 0.3f}) {
+      ASSERT_TRUE(grid.build(moved, cell));
+      for (std::size_t k : {1u, 5u, 12u}) {
+        for (std::uint32_t q = 0; q < moved.size(); q += 3) {
+          std::vector<float> d2;
+          for (std::uint32_t i = 0; i < moved.size(); ++i) {
+            if (i == q) continue;
+            const float dx = moved[i].x_m - moved[q].x_m, dy = moved[i].y_m - moved[q].y_m;
+            const float dz = 0.0f;
+            d2.push_back(dx * dx + dy * dy + dz * dz);
+          }
+          std::nth_element(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(k - 1), d2.end());
+          const float want = std::sqrt(d2[k - 1]);
+          ASSERT_EQ(grid.kth_neighbour_distance(q, k), want)
+              << "offset " << offset << " cell " << cell << " q " << q << " k " << k;
+          ASSERT_EQ(grid.kth_neighbour_distance(q, k, 0.03f), std::min(want, 0.03f))
+              << "capped, offset " << offset << " cell " << cell << " q " << q << " k " << k;
+        }
+      }
+    }
+  }
   std::vector<Point2f> two = {{0, 0}, {1, 0}};
   ASSERT_TRUE(grid.build(two, 0.5f));
   EXPECT_FLOAT_EQ(grid.kth_neighbour_distance(0, 1), 1.0f);
