@@ -134,14 +134,32 @@ void DensitySampler::prepare(std::span<const Point2f> points, std::size_t k, boo
     total += 1.0 / static_cast<double>(std::max(d, kMinDistance_m));
     cumulative_[i] = total;
   }
+  std::size_t i = 0;
+  for (std::size_t j = 0; j <= n_; ++j) {
+    const double threshold = total * static_cast<double>(j) / static_cast<double>(n_);
+    while (i < n_ && cumulative_[i] <= threshold) ++i;
+    guide_[j] = static_cast<std::uint32_t>(i);
+  }
 }
 
 std::uint32_t DensitySampler::draw(Xoshiro256& rng) const {
   const auto n = static_cast<std::uint32_t>(n_);
   if (uniform_) return rng.below(n);
-  const double u = rng.uniform01() * cumulative_[n_ - 1];
-  const auto it = std::upper_bound(cumulative_.begin(),
-                                   cumulative_.begin() + static_cast<std::ptrdiff_t>(n_), u);
+  const double total = cumulative_[n_ - 1];
+  const double u = rng.uniform01() * total;
+  // The first i with cumulative_[i] > u, as std::upper_bound over all of them finds it: searched
+  // between the guides one bucket either side of u's (rounding of the bucket index), once that
+  // range is checked to hold the answer; else over all.
+  const auto bucket = static_cast<std::size_t>(
+      std::clamp(u / total * static_cast<double>(n_), 0.0, static_cast<double>(n_ - 1)));
+  std::size_t lo = guide_[bucket > 0 ? bucket - 1 : 0];
+  std::size_t hi = guide_[std::min(bucket + 2, n_)];
+  if (!((lo == 0 || cumulative_[lo - 1] <= u) && (hi >= n_ || cumulative_[hi] > u))) {
+    lo = 0;
+    hi = n_;
+  }
+  const auto it = std::upper_bound(cumulative_.begin() + static_cast<std::ptrdiff_t>(lo),
+                                   cumulative_.begin() + static_cast<std::ptrdiff_t>(hi), u);
   return std::min(static_cast<std::uint32_t>(it - cumulative_.begin()), n - 1);
 }
 

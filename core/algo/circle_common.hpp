@@ -71,7 +71,7 @@ class DensitySampler {
   static constexpr float kMaxSearchCells = 8.0f;
   static constexpr float kSearchCellFactor = 3.0f;  ///< search-grid cell / density cell
   explicit DensitySampler(std::size_t max_points)
-      : grid_(max_points), cumulative_(max_points, 0.0) {}
+      : grid_(max_points), cumulative_(max_points, 0.0), guide_(max_points + 1, 0) {}
   /// Computes the weights of `points` for k neighbours (k clamped to [1, n-1] and to
   /// GridIndex::kMaxK); uniform weights if `uniform`.
   void prepare(std::span<const Point2f> points, std::size_t k, bool uniform);
@@ -79,6 +79,8 @@ class DensitySampler {
   std::uint32_t draw(Xoshiro256& rng) const;
   /// Three distinct indices (false if the slice has fewer than 3 points or draws keep colliding).
   bool draw_triplet(Xoshiro256& rng, std::uint32_t out[3]) const;
+  /// The running sum of the weights up to and including point i.
+  [[nodiscard]] double cumulative_weight(std::size_t i) const { return cumulative_[i]; }
   [[nodiscard]] double weight(std::size_t i) const {
     return cumulative_[i] - (i == 0 ? 0.0 : cumulative_[i - 1]);
   }
@@ -86,6 +88,9 @@ class DensitySampler {
  private:
   GridIndex grid_;
   std::vector<double> cumulative_;
+  // Guide table (Chen and Asau): guide_[j] = the first i with cumulative_[i] > j / n of the total,
+  // so a draw searches two or three buckets instead of the whole cumulative sum.
+  std::vector<std::uint32_t> guide_;
   std::size_t n_ = 0;
   bool uniform_ = true;
 };

@@ -216,6 +216,40 @@ TEST(GridIndex, KthNeighbourDistanceMatchesBruteForce) {
   EXPECT_TRUE(std::isinf(grid.kth_neighbour_distance(0, 2)));
 }
 
+TEST(DensitySampler, DrawsTheIndexAFullSearchOfTheCumulativeWeightsGives) {
+  // The guide table only narrows the search: every draw must be std::upper_bound's answer over
+  // all cumulative weights for the same random number. Outlines, a dense blob (weights differ by
+  // orders of magnitude) and duplicates.
+  const std::uint64_t seed = 45;
+  Xoshiro256 make(seed);
+  std::vector<Point2f> points;
+  for (int i = 0; i < 700; ++i) {
+    const double a = make.uniform01() * 6.283185307179586;
+    points.push_back(
+        {static_cast<float>(0.2 * std::cos(a)), static_cast<float>(0.2 * std::sin(a))});
+  }
+  for (int i = 0; i < 300; ++i) {
+    points.push_back({static_cast<float>(0.3 + make.uniform01() * 0.002),
+                      static_cast<float>(make.uniform01() * 0.002)});
+  }
+  for (int i = 0; i < 50; ++i) points.push_back(points[static_cast<std::size_t>(i) * 7]);
+  DensitySampler sampler(points.size());
+  for (const std::size_t n : {std::size_t{3}, std::size_t{17}, points.size()}) {
+    sampler.prepare(std::span<const Point2f>(points.data(), n), 5, false);
+    std::vector<double> cumulative(n);
+    for (std::size_t i = 0; i < n; ++i) cumulative[i] = sampler.cumulative_weight(i);
+    Xoshiro256 drawn(seed + n), reference(seed + n);
+    for (int d = 0; d < 20000; ++d) {
+      const std::uint32_t got = sampler.draw(drawn);
+      const double u = reference.uniform01() * cumulative[n - 1];
+      const auto want = static_cast<std::uint32_t>(std::min<std::ptrdiff_t>(
+          std::upper_bound(cumulative.begin(), cumulative.end(), u) - cumulative.begin(),
+          static_cast<std::ptrdiff_t>(n - 1)));
+      ASSERT_EQ(got, want) << "seed " << seed << " n " << n << " draw " << d;
+    }
+  }
+}
+
 TEST(GridIndex, BuildAndQueryAllocateNothingAfterConfigure) {
   const auto points = random_cloud(51, 5000, 2.0f);
   GridIndex grid(points.size());
