@@ -4,8 +4,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 namespace sylva {
+
+namespace {
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+}  // namespace
 
 void Octree::configure(std::size_t max_points, std::size_t leaf_size, int max_depth) {
   capacity_ = max_points;
@@ -16,6 +21,7 @@ void Octree::configure(std::size_t max_points, std::size_t leaf_size, int max_de
   order_.assign(max_points, 0);
   scratch_.assign(max_points, 0);
   nodes_.assign(max_points * static_cast<std::size_t>(max_depth_ + 1) + 1, Node{});
+  counts_.assign(max_points, 0);
   size_ = 0;
   node_count_ = 0;
 }
@@ -153,10 +159,74 @@ std::uint32_t Octree::sum_within(const Point3f& query_point, float radius, doubl
   return query<true>(query_point, radius, sum);
 }
 
-Octree::DensestSphere Octree::densest_sphere(float radius) const {
+void Octree::counts_within(float radius, std::span<std::uint32_t> out) const {
+  std::fill_n(out.begin(), size_, 0u);
+  if (size_ == 0 || !(radius >= 0.0f)) return;
+  const float r2 = radius * radius;
+  std::array<std::uint32_t, 7 * kMaxDepthLimit + 16> stack;  // not cleared: read only below top
+  for (std::size_t l = 0; l < node_count_; ++l) {
+    const Node& leaf = nodes_[l];
+    if (!leaf.leaf) continue;
+    // The leaf's points' bounding box, loosened as the nodes' cubes are (query<>): the box tests
+    // below may only leave a pair open that a point's own test would have decided, never decide
+    // one it would have left open, so every count is the exact one.
+    float lo[3] = {kInfinity, kInfinity, kInfinity}, hi[3] = {-kInfinity, -kInfinity, -kInfinity};
+    for (std::uint32_t s = leaf.begin; s < leaf.end; ++s) {
+      const float c[3] = {sorted_points_[s].x_m, sorted_points_[s].y_m, sorted_points_[s].z_m};
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], c[a]);
+        hi[a] = std::max(hi[a], c[a]);
+      }
+    }
+    float box_centre[3], box_half[3];
+    for (int a = 0; a < 3; ++a) {
+      box_centre[a] = 0.5f * (lo[a] + hi[a]);
+      box_half[a] = 0.5f * (hi[a] - lo[a]) * 1.0001f + 1e-7f;
+    }
+    std::size_t top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& node = nodes_[stack[--top]];
+      float near2 = 0.0f, far2 = 0.0f;
+      const float loose_half = node.half * 1.0001f + 1e-7f;
+      for (int a = 0; a < 3; ++a) {
+        const float d = std::abs(box_centre[a] - node.centre[a]);
+        const float reach = box_half[a] + loose_half;
+        const float out_a = std::max(0.0f, d - reach);
+        near2 += out_a * out_a;
+        far2 += (d + reach) * (d + reach);
+      }
+      if (near2 > r2) continue;  // every pair farther than the radius
+      if (far2 <= r2) {          // every pair within it
+        for (std::uint32_t s = leaf.begin; s < leaf.end; ++s)
+          out[order_[s]] += node.end - node.begin;
+        continue;
+      }
+      if (node.leaf) {
+        for (std::uint32_t s = leaf.begin; s < leaf.end; ++s) {
+          const Point3f& q = sorted_points_[s];
+          std::uint32_t count = 0;
+          for (std::uint32_t t = node.begin; t < node.end; ++t) {
+            const Point3f& p = sorted_points_[t];
+            const float dx = p.x_m - q.x_m, dy = p.y_m - q.y_m, dz = p.z_m - q.z_m;
+            count += dx * dx + dy * dy + dz * dz <= r2 ? 1u : 0u;
+          }
+          out[order_[s]] += count;
+        }
+        continue;
+      }
+      for (std::int32_t c : node.children) {
+        if (c >= 0) stack[top++] = static_cast<std::uint32_t>(c);
+      }
+    }
+  }
+}
+
+Octree::DensestSphere Octree::densest_sphere(float radius) {
   DensestSphere best;
+  counts_within(radius, counts_);
   for (std::size_t i = 0; i < size_; ++i) {
-    const std::uint32_t count = count_within(points_[i], radius);
+    const std::uint32_t count = counts_[i];
     if (!best.found || count > best.count) {
       best.found = true;
       best.index = static_cast<std::uint32_t>(i);

@@ -52,8 +52,12 @@ class Octree {
   [[nodiscard]] std::uint32_t count_within(const Point3f& query, float radius) const;
   /// Sum of the points within `radius` of `query` and their count.
   std::uint32_t sum_within(const Point3f& query, float radius, double sum[3]) const;
-  /// The point with the most neighbours within `radius`, and their mean.
-  [[nodiscard]] DensestSphere densest_sphere(float radius) const;
+  /// count_within(point i, radius) of every point i into out[i] (out.size() >= size()), found a
+  /// leaf at a time: one walk of the tree serves all of a leaf's points (their bounding box
+  /// against each node), and only pairs that box test leaves open are measured one by one.
+  void counts_within(float radius, std::span<std::uint32_t> out) const;
+  /// The point with the most neighbours within `radius`, and their mean (uses counts_within).
+  [[nodiscard]] DensestSphere densest_sphere(float radius);
 
  private:
   struct Node {
@@ -78,6 +82,7 @@ class Octree {
   std::vector<std::uint32_t> order_;    // point indices, grouped by node
   std::vector<std::uint32_t> scratch_;  // for the octant counting sort
   std::vector<Node> nodes_;
+  std::vector<std::uint32_t> counts_;  // densest_sphere's scratch: counts_within per point
 };
 
 }  // namespace sylva

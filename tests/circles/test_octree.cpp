@@ -44,11 +44,14 @@ TEST(Octree, CountsAndDensestSphereMatchBruteForce) {
       const auto v = votes(seed, n);
       Octree tree(n);
       ASSERT_TRUE(tree.build(v));
+      std::vector<std::uint32_t> all(n);
       for (float r : {0.005f, 0.02f, 0.3f}) {
         std::uint32_t best_count = 0, best_index = 0;
+        tree.counts_within(r, all);
         for (std::size_t i = 0; i < n; ++i) {
           const std::uint32_t want = brute_count(v, v[i], r);
           ASSERT_EQ(tree.count_within(v[i], r), want) << "point " << i << " r " << r;
+          ASSERT_EQ(all[i], want) << "leaf at a time, point " << i << " r " << r;
           if (want > best_count) best_count = want, best_index = static_cast<std::uint32_t>(i);
         }
         const Point3f off{1.01f, 1.99f, 0.21f};
