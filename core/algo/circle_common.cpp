@@ -121,8 +121,10 @@ void DensitySampler::prepare(std::span<const Point2f> points, std::size_t k, boo
   const float cell = std::max(extent * static_cast<float>(k) / static_cast<float>(n_), 0.002f);
   // The search grid is coarser than the density scale: on an outline ~1.6 points fall in a cell of
   // `cell`, so the k-th neighbour (~1.6 cells away) took the 5 x 5 cells around; cells of
-  // kSearchCellFactor x cell hold ~5 and find it in the 3 x 3. The distance is the same (the
-  // search is exact up to the cap, which stays kMaxSearchCells x `cell`): outputs unchanged.
+  // kSearchCellFactor x cell find it in the 3 x 3, where the search skips the neighbour cells
+  // farther than the k-th distance so far (4 was the fastest of 1.5 to 6 on deciduous seed 1,
+  // with that skip). The distance is the same (the search is exact up to the cap, which stays
+  // kMaxSearchCells x `cell`): outputs unchanged.
   if (!grid_.build(points.first(n_), cell * kSearchCellFactor)) {
     uniform_ = true;
     return;

@@ -69,7 +69,7 @@ class DensitySampler {
  public:
   static constexpr float kMinDistance_m = 0.001f;
   static constexpr float kMaxSearchCells = 8.0f;
-  static constexpr float kSearchCellFactor = 3.0f;  ///< search-grid cell / density cell
+  static constexpr float kSearchCellFactor = 4.0f;  ///< search-grid cell / density cell
   explicit DensitySampler(std::size_t max_points)
       : grid_(max_points), cumulative_(max_points, 0.0), guide_(max_points + 1, 0) {}
   /// Computes the weights of `points` for k neighbours (k clamped to [1, n-1] and to
