@@ -149,6 +149,7 @@ std::uint32_t DensitySampler::draw(Xoshiro256& rng) const {
   if (uniform_) return rng.below(n);
   const double total = cumulative_[n_ - 1];
   const double u = rng.uniform01() * total;
+  if (!(total > 0.0) || !std::isfinite(total)) return n - 1;  // as the full search then ends
   // The first i with cumulative_[i] > u, as std::upper_bound over all of them finds it: searched
   // between the guides one bucket either side of u's (rounding of the bucket index), once that
   // range is checked to hold the answer; else over all.

@@ -234,7 +234,7 @@ float GridIndex::kth_neighbour_distance(std::uint32_t self, std::size_t k,
           if (cells < shell.size()) {
             shell[cells++] = ShellCell{g2, gx, gy, gz};
           } else {
-            sorted = false;  // a large 3-D shell: visited as met, each cell still tested
+            sorted = false;  // a large shell (3-D from ring 2, planar from ring 9): as met
             scan_cell(gx, gy, gz);
           }
         }
@@ -251,7 +251,9 @@ float GridIndex::kth_neighbour_distance(std::uint32_t self, std::size_t k,
       }
       scan_cell(shell[c].gx, shell[c].gy, shell[c].gz);
     }
-    // Every point not yet visited lies at least `ring` whole cells away.
+    // Every point not yet visited lies at least `ring` whole cells away (up to the float rounding
+    // of its cell, floor(v / cell): a stop on (reach - margin)^2 would be exact for any cell size,
+    // but it changes one tree of deciduous seed 1, so it waits for a RESULTS regeneration).
     const float reach = static_cast<float>(ring) * cell_m_;
     if (have == k && best[k - 1] <= reach * reach) break;
     // The k-th neighbour is at least `reach` away, and reach >= the cap: the answer is the cap.

@@ -160,16 +160,18 @@ std::uint32_t Octree::sum_within(const Point3f& query_point, float radius, doubl
 }
 
 void Octree::counts_within(float radius, std::span<std::uint32_t> out) const {
-  std::fill_n(out.begin(), size_, 0u);
-  if (size_ == 0 || !(radius >= 0.0f)) return;
+  std::fill(out.begin(), out.end(), 0u);
+  if (size_ == 0 || !(radius >= 0.0f) || out.size() < size_) return;  // (too short: all 0)
   const float r2 = radius * radius;
   std::array<std::uint32_t, 7 * kMaxDepthLimit + 16> stack;  // not cleared: read only below top
   for (std::size_t l = 0; l < node_count_; ++l) {
     const Node& leaf = nodes_[l];
     if (!leaf.leaf) continue;
-    // The leaf's points' bounding box, loosened as the nodes' cubes are (query<>): the box tests
-    // below may only leave a pair open that a point's own test would have decided, never decide
-    // one it would have left open, so every count is the exact one.
+    // The leaf's points' bounding box. Per axis, the nearest and farthest a leaf point can be
+    // from a node's centre come from the same subtractions as a point's own test (query<>), at
+    // the box's faces; the slack grows with the coordinates (rounding of those subtractions far
+    // from the origin) and with the cube. So a box test only decides pairs that every one of the
+    // leaf's points would decide alike, and every count is the exact one of the float test.
     float lo[3] = {kInfinity, kInfinity, kInfinity}, hi[3] = {-kInfinity, -kInfinity, -kInfinity};
     for (std::uint32_t s = leaf.begin; s < leaf.end; ++s) {
       const float c[3] = {sorted_points_[s].x_m, sorted_points_[s].y_m, sorted_points_[s].z_m};
@@ -178,23 +180,22 @@ void Octree::counts_within(float radius, std::span<std::uint32_t> out) const {
         hi[a] = std::max(hi[a], c[a]);
       }
     }
-    float box_centre[3], box_half[3];
-    for (int a = 0; a < 3; ++a) {
-      box_centre[a] = 0.5f * (lo[a] + hi[a]);
-      box_half[a] = 0.5f * (hi[a] - lo[a]) * 1.0001f + 1e-7f;
-    }
+    float magnitude = 0.0f;
+    for (int a = 0; a < 3; ++a) magnitude = std::max({magnitude, std::abs(lo[a]), std::abs(hi[a])});
+    const float coordinate_slack = 2e-6f * magnitude;  // ~16 float steps at that magnitude
     std::size_t top = 0;
     stack[top++] = 0;
     while (top > 0) {
       const Node& node = nodes_[stack[--top]];
       float near2 = 0.0f, far2 = 0.0f;
-      const float loose_half = node.half * 1.0001f + 1e-7f;
+      const float loose_half = node.half * 1.0001f + 1e-7f + coordinate_slack;
       for (int a = 0; a < 3; ++a) {
-        const float d = std::abs(box_centre[a] - node.centre[a]);
-        const float reach = box_half[a] + loose_half;
-        const float out_a = std::max(0.0f, d - reach);
+        const float c = node.centre[a];
+        const float nearest = std::max({0.0f, lo[a] - c, c - hi[a]});
+        const float farthest = std::max(std::abs(hi[a] - c), std::abs(c - lo[a]));
+        const float out_a = std::max(0.0f, nearest - loose_half);
         near2 += out_a * out_a;
-        far2 += (d + reach) * (d + reach);
+        far2 += (farthest + loose_half) * (farthest + loose_half);
       }
       if (near2 > r2) continue;  // every pair farther than the radius
       if (far2 <= r2) {          // every pair within it

@@ -167,8 +167,8 @@ struct MissionDegradation {
   /// result with them instead of reconstructing it (TreeManager::realign, follow_rigid_moves).
   bool follow_rigid_moves = false;
   /// With a reconstruction budget: the pass after a payload also stops (after at least one tree)
-  /// while this counter is non-zero — the runtime's payloads waiting behind it — so a queued
-  /// payload waits for one tree, not for the whole budget. Null: never.
+  /// while this counter is non-zero — the runtime's payloads being assembled or queued behind
+  /// it — so a waiting payload waits for one tree, not for the whole budget. Null: never.
   const std::atomic<std::size_t>* yield_while_nonzero = nullptr;
 };
 

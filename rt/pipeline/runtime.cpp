@@ -451,6 +451,7 @@ void Runtime::hand_over_payload(StampNs origin_ns, bool last) {
   e.slot = slot;
   e.ingest_ns = origin_ns;
   e.last_payload = last;
+  payloads_in_ring_.fetch_add(1, std::memory_order_relaxed);
   forward(e);
 }
 
@@ -597,9 +598,10 @@ void Runtime::observe_payloads(StampNs origin_ns) {
                    static_cast<unsigned long long>(report_.payloads), latency_ms / 1e3,
                    scheduler.payload_deadline_s);
     }
-    // The last step: when a payload waits behind this one, the oldest queued one is dropped.
+    // The last step: when a payload waits behind this one, the oldest queued one is dropped
+    // (one handed over, not one still being assembled, which may yet come to nothing).
     if (ladder_->drop_oldest_payload() && !drop_next_payload_ &&
-        payloads_queued_.load(std::memory_order_relaxed) > 0) {
+        payloads_in_ring_.load(std::memory_order_relaxed) > 0) {
       drop_next_payload_ = true;
     }
     publish_status();
@@ -695,6 +697,7 @@ void Runtime::mission_main() {
         break;
       }
       case Event::Kind::kPayload: {
+        payloads_in_ring_.fetch_sub(1, std::memory_order_relaxed);
         payloads_queued_.fetch_sub(1, std::memory_order_relaxed);
         // The mission's end, as Mission::finish() would: the last partial payload at full
         // quality, never dropped.

@@ -303,7 +303,8 @@ class Runtime {
   std::atomic<std::uint64_t> accumulator_heartbeat_{0};
   std::atomic<bool> accumulator_done_{false};
   std::atomic<std::uint64_t> mission_heartbeat_{0};
-  std::atomic<std::size_t> payloads_queued_{0};  // being assembled or queued, not yet taken
+  std::atomic<std::size_t> payloads_queued_{0};   // being assembled or queued, not yet taken
+  std::atomic<std::size_t> payloads_in_ring_{0};  // handed over (in the ring), not yet taken
   std::atomic<std::uint64_t> scans_dropped_by_ladder_{0};  // mirror of report_'s, for the hook
   std::atomic<bool> finished_{false};
   std::atomic<std::uint64_t> scans_dropped_ingest_{0};  // mirror of report_'s, for the hook

@@ -210,6 +210,27 @@ TEST(GridIndex, KthNeighbourDistanceMatchesBruteForce) {
       }
     }
   }
+  // 3-D: sparse enough that rings grow past 1, where a shell has more cells than the sorted
+  // array holds (98 at ring 2) and is visited as met.
+  const auto cloud = random_cloud(46, 400, 1.0f);
+  GridIndex grid3(cloud.size());
+  for (const float cell : {0.02f, 0.1f}) {
+    ASSERT_TRUE(grid3.build(cloud, cell, false));
+    for (std::size_t k : {1u, 5u}) {
+      for (std::uint32_t q = 0; q < cloud.size(); q += 3) {
+        std::vector<float> d2;
+        for (std::uint32_t i = 0; i < cloud.size(); ++i) {
+          if (i == q) continue;
+          const float dx = cloud[i].x_m - cloud[q].x_m, dy = cloud[i].y_m - cloud[q].y_m,
+                      dz = cloud[i].z_m - cloud[q].z_m;
+          d2.push_back(dx * dx + dy * dy + dz * dz);
+        }
+        std::nth_element(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(k - 1), d2.end());
+        ASSERT_EQ(grid3.kth_neighbour_distance(q, k), std::sqrt(d2[k - 1]))
+            << "3-D, cell " << cell << " q " << q << " k " << k;
+      }
+    }
+  }
   std::vector<Point2f> two = {{0, 0}, {1, 0}};
   ASSERT_TRUE(grid.build(two, 0.5f));
   EXPECT_FLOAT_EQ(grid.kth_neighbour_distance(0, 1), 1.0f);

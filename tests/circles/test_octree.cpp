@@ -75,6 +75,39 @@ TEST(Octree, CountsAndDensestSphereMatchBruteForce) {
   }
 }
 
+TEST(Octree, CountsOnALatticeAtTheRadiusAreExactNearAndFarFromTheOrigin) {
+  // Neighbours exactly one radius apart: whether a pair counts is decided by float rounding, so
+  // every shortcut (whole nodes in or out, per point or per leaf) must agree with the plain float
+  // test; 300 m out, the rounding of the coordinates themselves is ~3e-5 m.
+  const float r = 0.02f;
+  for (const float offset : {0.0f, 300.0f}) {
+    SCOPED_TRACE(::testing::Message() << "offset " << offset);
+    std::vector<Point3f> v;
+    for (int i = 0; i < 9; ++i) {
+      for (int j = 0; j < 9; ++j) {
+        for (int k = 0; k < 7; ++k) {
+          v.push_back({offset + static_cast<float>(i) * r, offset - static_cast<float>(j) * r,
+                       0.3f + static_cast<float>(k) * r});
+        }
+      }
+    }
+    Octree tree(v.size());
+    ASSERT_TRUE(tree.build(v));
+    std::vector<std::uint32_t> all(v.size());
+    tree.counts_within(r, all);
+    std::uint32_t best_count = 0, best_index = 0;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::uint32_t want = brute_count(v, v[i], r);
+      ASSERT_EQ(all[i], want) << "leaf at a time, point " << i;
+      ASSERT_EQ(tree.count_within(v[i], r), want) << "point by point, point " << i;
+      if (want > best_count) best_count = want, best_index = static_cast<std::uint32_t>(i);
+    }
+    const auto densest = tree.densest_sphere(r);
+    EXPECT_EQ(densest.count, best_count);
+    EXPECT_EQ(densest.index, best_index);
+  }
+}
+
 TEST(Octree, IdenticalPointsStopAtTheDepthLimit) {
   const std::vector<Point3f> same(1000, Point3f{0.3f, 0.3f, 0.1f});
   Octree tree(same.size());
