@@ -53,9 +53,8 @@ class Octree {
   /// Sum of the points within `radius` of `query` and their count.
   std::uint32_t sum_within(const Point3f& query, float radius, double sum[3]) const;
   /// count_within(point i, radius) of every point i into out[i] (out.size() >= size(), else all
-  /// 0), found a
-  /// leaf at a time: one walk of the tree serves all of a leaf's points (their bounding box
-  /// against each node), and only pairs that box test leaves open are measured one by one.
+  /// 0), found a leaf at a time: one walk of the tree serves all of a leaf's points (their
+  /// bounding box against each node), and only pairs the box test leaves open are measured.
   void counts_within(float radius, std::span<std::uint32_t> out) const;
   /// The point with the most neighbours within `radius`, and their mean (uses counts_within
   /// into a scratch of the octree's: not const, one caller at a time).

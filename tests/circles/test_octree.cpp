@@ -78,7 +78,9 @@ TEST(Octree, CountsAndDensestSphereMatchBruteForce) {
 TEST(Octree, CountsOnALatticeAtTheRadiusAreExactNearAndFarFromTheOrigin) {
   // Neighbours exactly one radius apart: whether a pair counts is decided by float rounding, so
   // every shortcut (whole nodes in or out, per point or per leaf) must agree with the plain float
-  // test; 300 m out, the rounding of the coordinates themselves is ~3e-5 m.
+  // test; 300 m out, the rounding of the coordinates themselves is ~3e-5 m. (It also passes with
+  // counts_within's coordinate slack removed: this lattice does not reach the case the slack
+  // guards, a box test deciding a pair within float rounding of the radius.)
   const float r = 0.02f;
   for (const float offset : {0.0f, 300.0f}) {
     SCOPED_TRACE(::testing::Message() << "offset " << offset);
