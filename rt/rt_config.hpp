@@ -62,6 +62,11 @@ struct MemoryConfig {
   /// Odometry samples the mission's pose view keeps (at 20 Hz): 2 h of walking reserved at
   /// start-up; a longer mission still keeps every one, its storage then grows.
   std::uint32_t max_pose_samples = 144'000;
+  /// glibc's mmap threshold, fixed at start-up: every allocation of at least this size gets its
+  /// own mapping, returned to the system when freed. 0 = glibc's default, which raises the
+  /// threshold to the largest block freed so far (up to 32 MB), after which such blocks come from
+  /// the heap and stay resident once freed. Not in the paper.
+  std::uint32_t malloc_mmap_threshold_kb = 128;
 };
 
 /// Where the daemon's data comes from; the live back-ends are the drivers' (issue 7).

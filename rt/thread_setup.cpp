@@ -1,12 +1,16 @@
 // Thread and process real-time set-up (see thread_setup.hpp).
 #include "rt/thread_setup.hpp"
 
+#include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
+#include <limits>
 
 namespace sylva::rt {
 
@@ -49,6 +53,23 @@ Status lock_process_memory(std::size_t prefault_stack_bytes) {
   volatile unsigned char* probe =
       static_cast<unsigned char*>(__builtin_alloca(prefault_stack_bytes));
   for (std::size_t i = 0; i < prefault_stack_bytes; i += 4096) probe[i] = 0;
+  return {};
+}
+
+Status configure_allocator(std::uint32_t mmap_threshold_kb) {
+  if (mmap_threshold_kb == 0) return {};
+  // An explicit threshold also stops glibc from raising it (and the trim threshold with it) each
+  // time a mapped block is freed: without this, the Embree builds' and the pose-graph updates'
+  // transient blocks (hundreds of kB to MBs) land in the heap once the threshold has risen, and
+  // their pages stay resident after free (`hectare`: 160 MB of a 176 MB heap free at the end).
+  const auto bytes = static_cast<int>(std::min<std::uint64_t>(
+      std::uint64_t{mmap_threshold_kb} * 1024, std::numeric_limits<int>::max()));
+  if (mallopt(M_MMAP_THRESHOLD, bytes) == 0) {
+    return fail(ErrorCode::kUnsupported,
+                "mallopt(M_MMAP_THRESHOLD, " + std::to_string(bytes) +
+                    ") failed (memory.malloc_mmap_threshold_kb above the allocator's limit); "
+                    "keeping its default");
+  }
   return {};
 }
 

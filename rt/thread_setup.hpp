@@ -18,5 +18,8 @@ void name_this_thread(const std::string& name);
 Status apply_thread_config(const ThreadConfig& config, const std::string& thread_name);
 /// mlockall(MCL_CURRENT | MCL_FUTURE); pre-faults `prefault_stack_bytes` of the caller's stack.
 Status lock_process_memory(std::size_t prefault_stack_bytes = 256 * 1024);
+/// Fixes glibc's mmap threshold at `mmap_threshold_kb` (memory.malloc_mmap_threshold_kb; 0 leaves
+/// glibc's default). Call before the buffers are allocated. A failure is a warning.
+Status configure_allocator(std::uint32_t mmap_threshold_kb);
 
 }  // namespace sylva::rt

@@ -178,6 +178,10 @@ bool PayloadAccumulator::payload_complete() const {
 }
 
 std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
+  return finish(sink, payload_points_);
+}
+
+std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink, FixedVector<Point3f>& out) {
   if (!started_) return std::nullopt;
   const std::size_t first = std::min(payload_first_odometry_, odometry_.size() - 1);
   // The odometry samples inside the payload's time span, and the distance walked in it.
@@ -208,20 +212,19 @@ std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
   odom_from_sensor = correction_at(centre) * odom_from_sensor;
   const Eigen::Isometry3d sensor_from_anchor = odom_from_sensor.inverse();
 
-  sink.finish(payload_points_);
+  sink.finish(out);
   const double crop2 = config_.range_crop_m * config_.range_crop_m;
   std::size_t kept = 0;
-  for (std::size_t i = 0; i < payload_points_.size(); ++i) {
-    const Point3f& p = payload_points_[i];
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const Point3f& p = out[i];
     const Eigen::Vector3d s = sensor_from_anchor * Eigen::Vector3d(p.x_m, p.y_m, p.z_m);
     if (s.squaredNorm() > crop2) {
       ++stats_.dropped_crop;
       continue;
     }
-    payload_points_[kept++] = {static_cast<float>(s.x()), static_cast<float>(s.y()),
-                               static_cast<float>(s.z())};
+    out[kept++] = {static_cast<float>(s.x()), static_cast<float>(s.y()), static_cast<float>(s.z())};
   }
-  payload_points_.truncate(kept);
+  out.truncate(kept);
 
   // One sensor position per metre of path, in the payload's sensor frame.
   path_.clear();
@@ -243,20 +246,13 @@ std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
   view.first_stamp_ns = first_stamp_ns_;
   view.last_stamp_ns = last_stamp_ns_;
   view.odom_pose = *centre_pose;
-  view.points = payload_points_.span();
+  view.points = out.span();
   view.path = path_.span();
   view.path_length_m = walked;
   ++stats_.payloads;
   started_ = false;
   payload_first_odometry_ = last;
   return view;
-}
-
-bool PayloadAccumulator::hand_over_points(FixedVector<Point3f>& buffer) noexcept {
-  if (buffer.capacity() != payload_points_.capacity()) return false;
-  payload_points_.swap(buffer);
-  payload_points_.clear();
-  return true;
 }
 
 }  // namespace sylva

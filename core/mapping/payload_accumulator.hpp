@@ -74,13 +74,16 @@ class PayloadAccumulator {
   void add_scan(const ScanHeader& header, std::span<const LidarPoint> points, PointSink& sink);
   /// True when the current payload has reached its length (or duration).
   [[nodiscard]] bool payload_complete() const;
-  /// Completes the current payload; the view is valid until the next call.
+  /// Completes the current payload into the accumulator's own buffer; the view is valid until
+  /// the next call.
   std::optional<PayloadView> finish(PointSink& sink);
-  /// Hands the last finish()'s points over: exchanges the payload buffer with `buffer` (the
-  /// view's points then live in `buffer`), and the accumulator fills `buffer`'s old storage
-  /// next, so one thread may process a payload while another accumulates the next. False (and
-  /// nothing exchanged) when `buffer`'s capacity is not payload_capacity(). Never allocates.
-  bool hand_over_points(FixedVector<Point3f>& buffer) noexcept;
+  /// Completes the current payload into `out` (cleared first) instead: the view's points live in
+  /// `out`, so one thread may process a payload while another accumulates the next, and the
+  /// accumulator's own buffer is never touched (a daemon that always finishes into its payload
+  /// slots keeps it out of its resident memory). `out`'s capacity bounds the points as
+  /// payload_capacity() does for finish(sink): give it the same for the same payload. Never
+  /// allocates.
+  std::optional<PayloadView> finish(PointSink& sink, FixedVector<Point3f>& out);
   [[nodiscard]] std::size_t payload_capacity() const noexcept { return payload_points_.capacity(); }
   [[nodiscard]] std::size_t path_capacity() const noexcept { return path_.capacity(); }
   /// The newest odometry stamp (the runtime uses it to hold scans).

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "rt/app/cli.hpp"
+#include "rt/thread_setup.hpp"
 
 namespace sylva::cli {
 namespace {
@@ -36,6 +37,9 @@ int run_demo(const DemoArgs& args) {
   if (!config) {
     std::cerr << "sylva demo: " << config.error().describe() << "\n";
     return kExitUsage;
+  }
+  if (auto s = rt::configure_allocator(config->runtime.memory.malloc_mmap_threshold_kb); !s) {
+    std::cerr << "sylva demo: warning: " << s.error().message << "\n";
   }
   std::printf("sylva demo: the '%s' scenario, seed %lld, into %s/\n", args.scenario.c_str(),
               static_cast<long long>(args.seed), args.out.c_str());

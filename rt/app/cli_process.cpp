@@ -11,6 +11,7 @@
 #include "rt/pipeline/mission.hpp"
 #include "rt/pipeline/recording_input.hpp"
 #include "rt/pipeline/store_replay.hpp"
+#include "rt/thread_setup.hpp"
 
 namespace sylva::cli {
 namespace {
@@ -123,6 +124,10 @@ int run_process(const ProcessArgs& args) {
   if (!config) {
     std::cerr << "sylva process: " << config.error().describe() << "\n";
     return kExitUsage;
+  }
+  // Before the mission's buffers exist (the daemon does the same).
+  if (auto s = rt::configure_allocator(config->runtime.memory.malloc_mmap_threshold_kb); !s) {
+    std::cerr << "sylva process: warning: " << s.error().message << "\n";
   }
   if (args.recording.empty() == args.cloud.empty()) {
     std::cerr << "sylva process: give exactly one of --recording or --cloud\n";

@@ -201,6 +201,9 @@ RunOutcome run_daemon(const char* who, const RunArgs& args, Runtime& runtime,
                       const SylvaConfig& config) {
   RunOutcome outcome;
   install_signal_handlers();  // first: a stop during start-up is a stop, not a kill
+  if (auto s = rt::configure_allocator(config.runtime.memory.malloc_mmap_threshold_kb); !s) {
+    std::cerr << who << ": warning: " << s.error().message << "\n";
+  }
   hal::SteadyClock clock;
   Sources sources;
   if (auto s = make_sources(config, args, clock, sources, outcome.speed, outcome.recording); !s) {

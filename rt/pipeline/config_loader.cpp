@@ -618,6 +618,10 @@ const std::vector<Field>& schema() {
                         100'000'000, "odometry samples (20 Hz) the pose view reserves"));
     s.push_back(integer("memory", "max_keyframes", SYLVA_AT(runtime.memory.max_keyframes), 16,
                         10'000'000, "keyframes of one pose-graph update"));
+    s.push_back(integer("memory", "malloc_mmap_threshold_kb",
+                        SYLVA_AT(runtime.memory.malloc_mmap_threshold_kb), 0, 32'768,
+                        "allocations from this size on get their own mapping, returned when "
+                        "freed; 0 = glibc's growing default"));
     // [sources]
     s.push_back(
         choice<SourceBackend>("sources", "backend", SYLVA_AT(runtime.sources.backend),

@@ -357,7 +357,11 @@ void Mission::complete_payload() {
 }
 
 bool Mission::take_payload(CompletedPayload& out) {
-  auto payload = accumulator_.finish(*voxel_sink_);
+  // Into the slot itself when it has the accumulator's capacity (allocate_payload()): the payload
+  // is not copied, and the accumulator's own buffer stays untouched, not resident.
+  const bool direct = out.points.capacity() == accumulator_.payload_capacity();
+  auto payload =
+      direct ? accumulator_.finish(*voxel_sink_, out.points) : accumulator_.finish(*voxel_sink_);
   accumulation_.voxel_dropped = voxel_sink_->dropped();
   accumulation_.voxels_thinned = voxel_sink_->thinned();
   out.counters = accumulation_;
@@ -367,7 +371,7 @@ bool Mission::take_payload(CompletedPayload& out) {
   out.odom_pose = payload->odom_pose;
   out.path.clear();
   for (const Point3f& p : payload->path) (void)out.path.try_push_back(p);  // same capacity
-  if (!accumulator_.hand_over_points(out.points)) {  // buffers not from allocate_payload()
+  if (!direct) {  // a slot not from allocate_payload(): copied, as much as fits
     out.points.clear();
     for (const Point3f& p : payload->points) {
       if (!out.points.try_push_back(p)) break;

@@ -135,6 +135,48 @@ TEST_F(AccumulatorTest, WithoutDeskewTheErrorWouldBeCentimetres) {
   EXPECT_GT(worst, 0.05);
 }
 
+TEST_F(AccumulatorTest, FinishingIntoASlotGivesTheSamePayloadAsIntoItsOwnBuffer) {
+  // A second accumulator fed the same scans finishes into a buffer of its own (the daemon's
+  // payload slot): the same points, path and stamps, payload after payload.
+  PayloadAccumulator other;
+  ASSERT_TRUE(other.configure(PayloadConfig{}, 10'000, 500'000, 10'000));
+  CollectSink other_sink{500'000};
+  FixedVector<Point3f> slot(other.payload_capacity());
+  ASSERT_TRUE(slot.try_push_back({1.0f, 2.0f, 3.0f}));  // cleared by finish()
+  StampNs t = 0;
+  for (int payload = 0; payload < 2; ++payload) {
+    const StampNs end = (payload + 1) * 20'400 * kMs;
+    for (; odom_t <= end + 200 * kMs; odom_t += 10 * kMs) {
+      accumulator.add_odometry({odom_t, true_pose(odom_t)});
+      other.add_odometry({odom_t, true_pose(odom_t)});
+    }
+    for (; t + 100 * kMs <= end; t += 100 * kMs) {
+      const auto pts = scan_at(t, world);
+      const ScanHeader header{t, 0, static_cast<std::uint32_t>(pts.size()), 0};
+      accumulator.add_scan(header, pts, sink);
+      other.add_scan(header, pts, other_sink);
+    }
+    const auto own = accumulator.finish(sink);
+    const auto into = other.finish(other_sink, slot);
+    ASSERT_TRUE(own && into) << "payload " << payload;
+    EXPECT_EQ(into->points.data(), slot.data());
+    EXPECT_EQ(into->stamp_ns, own->stamp_ns);
+    EXPECT_EQ(into->first_stamp_ns, own->first_stamp_ns);
+    EXPECT_EQ(into->last_stamp_ns, own->last_stamp_ns);
+    ASSERT_GT(own->points.size(), 1000u);
+    ASSERT_EQ(into->points.size(), own->points.size());
+    for (std::size_t i = 0; i < own->points.size(); ++i) {
+      ASSERT_EQ(into->points[i].x_m, own->points[i].x_m) << i;
+      ASSERT_EQ(into->points[i].y_m, own->points[i].y_m) << i;
+      ASSERT_EQ(into->points[i].z_m, own->points[i].z_m) << i;
+    }
+    ASSERT_EQ(into->path.size(), own->path.size());
+    for (std::size_t i = 0; i < own->path.size(); ++i)
+      EXPECT_EQ(into->path[i].x_m, own->path[i].x_m);
+  }
+  EXPECT_EQ(other.stats().dropped_crop, accumulator.stats().dropped_crop);
+}
+
 TEST_F(AccumulatorTest, BadPointsAreCountedNotKept) {
   for (; odom_t <= 1'000 * kMs; odom_t += 10 * kMs)
     accumulator.add_odometry({odom_t, true_pose(odom_t)});
