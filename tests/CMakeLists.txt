@@ -28,7 +28,8 @@ endfunction()
 sylva_test(test_base SOURCES unit/test_result.cpp unit/test_fixed_vector.cpp unit/test_arena.cpp
            unit/test_alloc_guard.cpp LIBS sylva_base LABELS unit)
 sylva_test(test_geometry SOURCES unit/test_pose_math.cpp LIBS sylva_core LABELS unit)
-sylva_test(test_rt SOURCES unit/test_thread_setup.cpp LIBS sylva_rt LABELS unit)
+sylva_test(test_rt SOURCES unit/test_thread_setup.cpp unit/test_resident_memory.cpp LIBS sylva_rt
+           LABELS unit)
 
 # The dependency rules between targets, checked on the real tree, and on fixtures that break them.
 add_test(NAME deps.include_rules

@@ -45,8 +45,10 @@ std::uint64_t VoxelFilter::buffer_bytes() const noexcept {
   // The merge tree's arrays, sized in configure(): head_, end_ and head_key_ per leaf, tree_ two.
   const std::uint64_t leaves = head_ ? std::bit_ceil(run_begin_.capacity()) : 0;
   return buffer_bytes_of(entries_, run_begin_) +
-         leaves *
-             (sizeof(head_[0]) + sizeof(end_[0]) + sizeof(head_key_[0]) + 2 * sizeof(tree_[0]));
+         storage_bytes_at(head_.get(), leaves * sizeof(head_[0])) +
+         storage_bytes_at(end_.get(), leaves * sizeof(end_[0])) +
+         storage_bytes_at(head_key_.get(), leaves * sizeof(head_key_[0])) +
+         storage_bytes_at(tree_.get(), 2 * leaves * sizeof(tree_[0]));
 }
 
 bool VoxelFilter::key_of(const Point3f& p, std::uint64_t& key) const noexcept {

@@ -12,6 +12,7 @@
 #include <span>
 #include <vector>
 
+#include "core/base/buffer_bytes.hpp"
 #include "core/base/types.hpp"
 
 namespace sylva {
@@ -33,6 +34,10 @@ class PoseGraphView {
   [[nodiscard]] bool empty() const { return keyframes_.empty(); }
   [[nodiscard]] std::span<const StampedPose> keyframes() const { return keyframes_; }
   [[nodiscard]] std::size_t capacity() const { return keyframes_.capacity(); }
+  /// The bytes of the keyframe storage (for the memory budget; see buffer_bytes.hpp).
+  [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
+    return sylva::buffer_bytes(keyframes_);
+  }
   [[nodiscard]] StampNs first_stamp_ns() const { return keyframes_.front().stamp_ns; }
   [[nodiscard]] StampNs last_stamp_ns() const { return keyframes_.back().stamp_ns; }
 

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "core/base/buffer_bytes.hpp"
+
 namespace sylva {
 
 namespace {
@@ -58,7 +60,7 @@ void AxisIndex::configure() {
 }
 
 std::uint64_t AxisIndex::buffer_bytes() const noexcept {
-  return (cell_start_.capacity() + entries_.capacity()) * sizeof(std::uint32_t);
+  return buffer_bytes_of(cell_start_, entries_);
 }
 
 bool AxisIndex::build(std::span<const BandCylinder> axes, double z_low_m, double z_high_m) {

@@ -490,8 +490,38 @@ std::vector<Check> budget_checks(const BudgetConfig& b, const RunReport& r, cons
   return checks;
 }
 
+constexpr double kMiB = 1024.0 * 1024.0;
+
+/// `text` as the inside of a JSON string.
+std::string json_escape(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\u%04x", static_cast<unsigned>(c));
+      out += hex;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+/// The sized buffers' resident bytes summed (the measured ones).
+double resident_mb(const std::vector<Runtime::BufferUse>& use) {
+  double mb = 0.0;
+  for (const Runtime::BufferUse& b : use) {
+    if (b.resident_bytes) mb += static_cast<double>(*b.resident_bytes) / kMiB;
+  }
+  return mb;
+}
+
 std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaConfig& config,
-                       const std::vector<Check>& checks) {
+                       const std::vector<Check>& checks,
+                       const std::vector<Runtime::BufferUse>& use) {
   const RunReport& r = runtime.report();
   const double cpu_s = o.process.user_cpu_s + o.process.system_cpu_s;
   std::ostringstream j;
@@ -500,9 +530,26 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ",\n  \"cpu_s\": " << num(cpu_s, 2)
     << ",\n  \"cpu_cores_average\": " << num(o.wall_s > 0 ? cpu_s / o.wall_s : 0.0, 3)
     << ",\n  \"peak_rss_mb\": " << num(o.process.peak_rss_mb, 1)
+    << ",\n  \"end_rss_mb\": " << num(o.process.rss_mb, 1)
     << ",\n  \"memory_budget_mb\": " << num(config.runtime.memory.memory_budget_mb, 1)
     << ",\n  \"sized_buffers_mb\": "
     << num(static_cast<double>(runtime.budget().total_bytes()) / (1024.0 * 1024.0), 1)
+    << ",\n  \"sized_buffers_resident_mb\": " << num(resident_mb(use), 1)
+    << ",\n  \"embree_high_water_mb\": "
+    << num(static_cast<double>(runtime.mission().terrain().embree_high_water_bytes()) / kMiB, 1)
+    << ",\n  \"buffers\": [";
+  for (std::size_t i = 0; i < use.size(); ++i) {
+    j << (i ? ",\n    " : "\n    ") << "{\"name\": \"" << json_escape(use[i].name)
+      << "\", \"reserved_mb\": " << num(static_cast<double>(use[i].reserved_bytes) / kMiB, 2)
+      << ", \"resident_mb\": ";
+    if (use[i].resident_bytes) {
+      j << num(static_cast<double>(*use[i].resident_bytes) / kMiB, 2);
+    } else {
+      j << "null";
+    }
+    j << "}";
+  }
+  j << "]"
     << ",\n  \"payload_deadline_s\": " << config.runtime.scheduler.payload_deadline_s
     << ",\n  \"trees\": " << alive_trees(runtime.mission())
     << ",\n  \"trees_reconstructed\": " << reconstructed_trees(runtime.mission())
@@ -572,7 +619,8 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
 }
 
 std::string bench_markdown(const RunOutcome& o, const Runtime& runtime, const SylvaConfig& config,
-                           const std::vector<Check>& checks) {
+                           const std::vector<Check>& checks,
+                           const std::vector<Runtime::BufferUse>& use) {
   const RunReport& r = runtime.report();
   const double cpu_s = o.process.user_cpu_s + o.process.system_cpu_s;
   std::ostringstream m;
@@ -611,6 +659,25 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime, const Sy
     << (r.allocation_hooks ? "" : " (hooks not installed)") << ", its helper threads "
     << r.helper_allocations << " (and " << r.embree_allocations
     << " inside Embree's BVH builds, under its memory monitor).\n\n";
+  // Where the resident memory is: the sized buffers at the end (their high-water marks).
+  const double embree_mb =
+      static_cast<double>(runtime.mission().terrain().embree_high_water_bytes()) / kMiB;
+  const double sized_mb = resident_mb(use);
+  m << "Memory at the end: the sized buffers hold " << num(sized_mb, 1)
+    << " MB resident (pages stay resident once written, so each is its high-water mark); "
+       "Embree's memory monitor peaked at "
+    << num(embree_mb, 1) << " MB; the rest of the peak RSS, "
+    << num(o.process.peak_rss_mb - sized_mb - embree_mb, 1)
+    << " MB, is the libraries, thread stacks, the heap's small blocks and what was resident "
+       "only before the end (RSS at the end: "
+    << num(o.process.rss_mb, 1) << " MB).\n\n| buffer | reserved MB | resident MB |\n|---|---|---|\n";
+  for (const Runtime::BufferUse& b : use) {
+    m << "| " << b.name << " | " << num(static_cast<double>(b.reserved_bytes) / kMiB, 1) << " | "
+      << (b.resident_bytes ? num(static_cast<double>(*b.resident_bytes) / kMiB, 1)
+                           : std::string("not measured"))
+      << " |\n";
+  }
+  m << "\n";
   if (!checks.empty()) {
     m << "| budget | value | limit | |\n|---|---|---|---|\n";
     for (const Check& c : checks) {
@@ -645,9 +712,10 @@ int run_bench_deadline(const RunArgs& args) {
     md_path.resize(md_path.size() - 5);
   }
   md_path += ".md";
+  const std::vector<Runtime::BufferUse> use = runtime.buffer_use();  // the threads have stopped
   for (const auto& [path, text] :
-       {std::pair{args.bench_json, bench_json(outcome, runtime, *config, checks)},
-        std::pair{md_path, bench_markdown(outcome, runtime, *config, checks)}}) {
+       {std::pair{args.bench_json, bench_json(outcome, runtime, *config, checks, use)},
+        std::pair{md_path, bench_markdown(outcome, runtime, *config, checks, use)}}) {
     if (auto s = write_text(path, text); !s) {
       std::cerr << "sylva bench deadline: " << s.error().describe() << "\n";
       return kExitFailure;

@@ -52,7 +52,14 @@ std::uint64_t GlobalTerrain::buffer_bytes() const noexcept {
   return sylva::buffer_bytes(grid_.height_m) + sylva::buffer_bytes(heights_) +
          sylva::buffer_bytes(weights_) + sylva::buffer_bytes(quads_) +
          sylva::buffer_bytes(vertices_) + sylva::buffer_bytes(vertex_of_node_) +
-         sylva::buffer_bytes(triangles_) + locals_.capacity() * sizeof(Local);
+         sylva::buffer_bytes(triangles_) + sylva::buffer_bytes(locals_);
+}
+
+std::int64_t GlobalTerrain::embree_bytes() const noexcept {
+  return scene_ ? scene_->memory_bytes() : 0;
+}
+std::int64_t GlobalTerrain::embree_high_water_bytes() const noexcept {
+  return scene_ ? scene_->memory_high_water_bytes() : 0;
 }
 
 Status GlobalTerrain::pose_vertices(Local& local, const PoseGraphView& poses) {

@@ -51,6 +51,10 @@ class GlobalTerrain {
   [[nodiscard]] std::uint64_t rays_cast() const { return rays_cast_; }
   /// The bytes configure() reserved (for the memory budget); Embree's are under its monitor.
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept;
+  /// What Embree holds now and at most so far (its memory monitor: meshes and BVH); 0 before the
+  /// first mesh.
+  [[nodiscard]] std::int64_t embree_bytes() const noexcept;
+  [[nodiscard]] std::int64_t embree_high_water_bytes() const noexcept;
 
  private:
   // A kept local terrain: its grid's geometry, its node heights and Eq. 2 weights in nodes_, and

@@ -118,8 +118,7 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
           curves_.buffer_bytes());
   add("pose view (memory.max_pose_samples = " +
           std::to_string(config_.runtime.memory.max_pose_samples) + ")",
-      sylva::buffer_bytes_of(odometry_, keyframes_, corrections_, view_) +
-          std::uint64_t{poses_.capacity()} * sizeof(StampedPose));
+      sylva::buffer_bytes_of(odometry_, keyframes_, corrections_, view_) + poses_.buffer_bytes());
   return sizes;
 }
 

@@ -7,10 +7,12 @@
 #include <cstring>
 
 #include "core/base/alloc_guard.hpp"
+#include "core/base/buffer_bytes.hpp"
 #include "drivers/lidar/revolution_assembler.hpp"
 #include "drivers/lidar/sensor_model.hpp"
 #include "drivers/lidar/vlp16_packet.hpp"
 #include "drivers/lidar/xt32_packet.hpp"
+#include "rt/resident_memory.hpp"
 #include "rt/spsc_ring.hpp"
 #include "rt/thread_setup.hpp"
 
@@ -73,6 +75,34 @@ Runtime::~Runtime() {
   (void)join();
 }
 
+std::vector<Runtime::BufferUse> Runtime::buffer_use() const {
+  std::vector<BufferUse> use;
+  for (const rt::BudgetItem& item : budget_.items()) use.push_back({item.name, item.bytes, {}});
+  const auto set = [&use](std::size_t item, std::uint64_t resident) {
+    if (item < use.size()) use[item].resident_bytes = resident;
+  };
+  // Every buffer_bytes() below reports resident bytes instead of its capacity.
+  const ScopedStorageProbe probe(&rt::resident_bytes);
+  std::uint64_t bytes = 0;
+  for (const ScanSlot& slot : scan_slots_) bytes += sylva::buffer_bytes(slot.points);
+  set(budget_items_.scan_slots, bytes);
+  set(budget_items_.packet_batch, sylva::buffer_bytes(packets_));
+  bytes = sylva::buffer_bytes(graph_scratch_);
+  for (const GraphSlot& slot : graph_slots_) bytes += sylva::buffer_bytes(slot.keyframes);
+  set(budget_items_.graph_slots, bytes);
+  if (rings_) set(budget_items_.rings, storage_bytes_at(rings_.get(), sizeof(Rings)));
+  const std::vector<Mission::BufferSize> mission = mission_.buffer_sizes();
+  for (std::size_t i = 0; i < mission.size(); ++i) {
+    const std::size_t item = budget_items_.mission_begin + i;
+    if (item < use.size() && use[item].name == mission[i].name) set(item, mission[i].bytes);
+  }
+  bytes = 0;
+  for (const CompletedPayload& slot : payload_slots_)
+    bytes += sylva::buffer_bytes_of(slot.points, slot.path);
+  set(budget_items_.payload_slots, bytes);
+  return use;
+}
+
 Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& options,
                           hal::LidarSource& lidar, hal::PoseSource& poses, hal::Clock& clock) {
   config_ = config;
@@ -84,17 +114,22 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
   const std::uint64_t scan_slots = m.scan_slots;
   const std::uint64_t points = m.max_points_per_scan;
   budget_ = {};
+  budget_items_ = {};
+  budget_items_.scan_slots = budget_.items().size();
   budget_.add("scan slots (" + std::to_string(scan_slots) + " x " + std::to_string(points) +
                   " points x " + std::to_string(sizeof(LidarPoint)) + " B)",
               scan_slots * points * sizeof(LidarPoint));
   budget_.add("revolution assembler (2 x " + std::to_string(points) + " points)",
               2 * points * sizeof(LidarPoint));
+  budget_items_.packet_batch = budget_.items().size();
   budget_.add("packet batch (" + std::to_string(m.packet_slots) + " x " +
                   std::to_string(sizeof(hal::PacketSlot)) + " B)",
               std::uint64_t{m.packet_slots} * sizeof(hal::PacketSlot));
+  budget_items_.graph_slots = budget_.items().size();
   budget_.add("pose-graph slots (" + std::to_string(m.graph_slots + 1) + " x " +
                   std::to_string(m.max_keyframes) + " keyframes)",
               std::uint64_t{m.graph_slots + 1} * m.max_keyframes * sizeof(StampedPose));
+  budget_items_.rings = budget_.items().size();
   budget_.add("rings", sizeof(Rings));
   // First the runtime's own buffers, before any of them exists.
   if (auto s = budget_.check(m.memory_budget_mb); !s) return s;
@@ -110,9 +145,11 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
   // Then Mission's, as its configure() sized them (its stages size themselves, so their exact
   // figures exist only afterwards), before any thread starts or the runtime allocates.
   if (auto s = mission_.configure(config, options.mission); !s) return s;
+  budget_items_.mission_begin = budget_.items().size();
   for (const Mission::BufferSize& b : mission_.buffer_sizes()) budget_.add(b.name, b.bytes);
   CompletedPayload sizing;  // the slots' capacities, as Mission's accumulator has them
   mission_.allocate_payload(sizing);
+  budget_items_.payload_slots = budget_.items().size();
   budget_.add(
       "payload slots (scheduler.payload_queue_depth = " + std::to_string(payload_slots) + " x " +
           std::to_string(sizing.points.capacity()) + " points)",

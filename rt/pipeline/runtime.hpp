@@ -171,6 +171,17 @@ class Runtime {
                    hal::LidarSource& lidar, hal::PoseSource& poses, hal::Clock& clock);
   /// The buffers configure() sized (also when it failed the budget check).
   [[nodiscard]] const rt::MemoryBudget& budget() const noexcept { return budget_; }
+  /// One item of budget() and how much of it is resident.
+  struct BufferUse {
+    std::string name;
+    std::uint64_t reserved_bytes = 0;
+    std::optional<std::uint64_t> resident_bytes;  ///< none: not measured (inside a driver)
+  };
+  /// budget()'s items with their resident bytes, measured now (mincore, through each stage's
+  /// buffer_bytes(); rt/resident_memory.hpp). Pages stay resident once written, so after a
+  /// mission these are the buffers' high-water marks. Call when the threads have stopped (or
+  /// accept a racy snapshot); allocates (the names).
+  [[nodiscard]] std::vector<BufferUse> buffer_use() const;
 
   /// Set before start(): see PayloadHook. Its time counts in no payload's latency (it runs after
   /// the scheduler's observation) and its allocations in hook_allocations, not
@@ -266,6 +277,11 @@ class Runtime {
   hal::PoseSource* poses_ = nullptr;
   hal::Clock* clock_ = nullptr;
   rt::MemoryBudget budget_;
+  struct BudgetItems {  ///< where configure() put each measured item in budget_
+    std::size_t scan_slots = SIZE_MAX, packet_batch = SIZE_MAX, graph_slots = SIZE_MAX,
+                rings = SIZE_MAX, mission_begin = SIZE_MAX, payload_slots = SIZE_MAX;
+  };
+  BudgetItems budget_items_;
   Mission mission_;
   std::unique_ptr<Rings> rings_;
   std::vector<ScanSlot> scan_slots_;

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 
+#include "core/base/buffer_bytes.hpp"
+
 namespace sylva {
 
 void StemCurveSlots::configure(std::size_t rows_per_tree, std::size_t reserved_trees,
@@ -58,9 +60,11 @@ std::span<const StemCurveRow> StemCurveSlots::translate(std::uint32_t tree_id, s
 }
 
 std::uint64_t StemCurveSlots::buffer_bytes() const noexcept {
-  return static_cast<std::uint64_t>(chunks_.size()) * kTreesPerChunk * rows_per_tree_ *
-             sizeof(StemCurveRow) +
-         static_cast<std::uint64_t>(slot_of_tree_.capacity()) * sizeof(std::uint32_t);
+  std::uint64_t bytes = buffer_bytes_of(chunks_, slot_of_tree_);
+  const std::uint64_t chunk_bytes =
+      static_cast<std::uint64_t>(kTreesPerChunk) * rows_per_tree_ * sizeof(StemCurveRow);
+  for (const auto& chunk : chunks_) bytes += storage_bytes_at(chunk.get(), chunk_bytes);
+  return bytes;
 }
 
 }  // namespace sylva
