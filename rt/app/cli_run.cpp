@@ -670,7 +670,8 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime, const Sy
     << num(o.process.peak_rss_mb - sized_mb - embree_mb, 1)
     << " MB, is the libraries, thread stacks, the heap's small blocks and what was resident "
        "only before the end (RSS at the end: "
-    << num(o.process.rss_mb, 1) << " MB).\n\n| buffer | reserved MB | resident MB |\n|---|---|---|\n";
+    << num(o.process.rss_mb, 1)
+    << " MB).\n\n| buffer | reserved MB | resident MB |\n|---|---|---|\n";
   for (const Runtime::BufferUse& b : use) {
     m << "| " << b.name << " | " << num(static_cast<double>(b.reserved_bytes) / kMiB, 1) << " | "
       << (b.resident_bytes ? num(static_cast<double>(*b.resident_bytes) / kMiB, 1)

@@ -76,7 +76,7 @@ TEST(ResidentMemory, BufferBytesReportsResidentBytesUnderTheProbeOnly) {
 }
 
 TEST(ConfigureAllocator, TakesTheConfigsWholeRange) {
-  EXPECT_TRUE(configure_allocator(0).ok());  // glibc's default left alone
+  EXPECT_TRUE(configure_allocator(0).ok());          // glibc's default left alone
   EXPECT_TRUE(configure_allocator(32 * 1024).ok());  // memory.malloc_mmap_threshold_kb's limit
   EXPECT_TRUE(configure_allocator(128).ok());
 }
