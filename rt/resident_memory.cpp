@@ -22,7 +22,7 @@ std::uint64_t resident_bytes(const void* data, std::uint64_t bytes) noexcept {
   for (std::uintptr_t at = begin; at < end;) {
     const std::uintptr_t n = std::min<std::uintptr_t>((end - at) / page, pages.size());
     // NOLINTNEXTLINE(performance-no-int-to-ptr): the kernel takes the page address
-    if (mincore(reinterpret_cast<void*>(at), n * page, pages.data()) != 0) return 0;
+    if (mincore(reinterpret_cast<void*>(at), n * page, pages.data()) != 0) return end - begin;
     for (std::uintptr_t i = 0; i < n; ++i) resident += (pages[i] & 1u) != 0 ? page : 0;
     at += n * page;
   }

@@ -10,8 +10,8 @@
 
 namespace sylva::rt {
 
-/// Bytes of the pages spanning [data, data + bytes) that are resident; 0 when mincore fails.
-/// Never allocates (a StorageProbe).
+/// Bytes of the pages spanning [data, data + bytes) that are resident; all of them when mincore
+/// fails (not known to be fewer: the report errs towards more). Never allocates (a StorageProbe).
 [[nodiscard]] std::uint64_t resident_bytes(const void* data, std::uint64_t bytes) noexcept;
 
 }  // namespace sylva::rt

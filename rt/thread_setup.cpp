@@ -58,6 +58,11 @@ Status lock_process_memory(std::size_t prefault_stack_bytes) {
 
 Status configure_allocator(std::uint32_t mmap_threshold_kb) {
   if (mmap_threshold_kb == 0) return {};
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // The sanitizer's allocator replaces glibc's (its mallopt is a stub that refuses everything):
+  // nothing to configure.
+  return {};
+#else
   // An explicit threshold also stops glibc from raising it (and the trim threshold with it) each
   // time a mapped block is freed: without this, the Embree builds' and the pose-graph updates'
   // transient blocks (hundreds of kB to MBs) land in the heap once the threshold has risen, and
@@ -67,10 +72,11 @@ Status configure_allocator(std::uint32_t mmap_threshold_kb) {
   if (mallopt(M_MMAP_THRESHOLD, bytes) == 0) {
     return fail(ErrorCode::kUnsupported,
                 "mallopt(M_MMAP_THRESHOLD, " + std::to_string(bytes) +
-                    ") failed (memory.malloc_mmap_threshold_kb above the allocator's limit); "
-                    "keeping its default");
+                    ") was refused (memory.malloc_mmap_threshold_kb); keeping the allocator's "
+                    "default");
   }
   return {};
+#endif
 }
 
 }  // namespace sylva::rt

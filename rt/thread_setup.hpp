@@ -19,7 +19,8 @@ Status apply_thread_config(const ThreadConfig& config, const std::string& thread
 /// mlockall(MCL_CURRENT | MCL_FUTURE); pre-faults `prefault_stack_bytes` of the caller's stack.
 Status lock_process_memory(std::size_t prefault_stack_bytes = 256 * 1024);
 /// Fixes glibc's mmap threshold at `mmap_threshold_kb` (memory.malloc_mmap_threshold_kb; 0 leaves
-/// glibc's default). Call before the buffers are allocated. A failure is a warning.
+/// glibc's default). Call before the buffers are allocated. A failure is a warning. Under ASan or
+/// TSan, whose allocator replaces glibc's, it does nothing.
 Status configure_allocator(std::uint32_t mmap_threshold_kb);
 
 }  // namespace sylva::rt

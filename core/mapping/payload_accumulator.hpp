@@ -77,10 +77,10 @@ class PayloadAccumulator {
   /// Completes the current payload into the accumulator's own buffer; the view is valid until
   /// the next call.
   std::optional<PayloadView> finish(PointSink& sink);
-  /// Completes the current payload into `out` (cleared first) instead: the view's points live in
-  /// `out`, so one thread may process a payload while another accumulates the next, and the
-  /// accumulator's own buffer is never touched (a daemon that always finishes into its payload
-  /// slots keeps it out of its resident memory). `out`'s capacity bounds the points as
+  /// Completes the current payload into `out` instead (the sink's finish() clears it first): the
+  /// view's points live in `out`, so one thread may process a payload while another accumulates the
+  /// next, and the accumulator's own buffer is never touched (a daemon that always finishes into
+  /// its payload slots keeps it out of its resident memory). `out`'s capacity bounds the points as
   /// payload_capacity() does for finish(sink): give it the same for the same payload. Never
   /// allocates.
   std::optional<PayloadView> finish(PointSink& sink, FixedVector<Point3f>& out);

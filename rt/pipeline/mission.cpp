@@ -93,7 +93,14 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
             " x payload.voxel_buffer_ratio = " + fmt(m.payload.voxel_buffer_ratio, 2) + ")",
         voxel_sink_->buffer_bytes());
   add("payload accumulator (payload.max_points = " + payload + ")", accumulator_.buffer_bytes());
-  if (accumulator_.registration_buffer_bytes() > 0)
+  // Whether the plane map exists, from its capacity even under a resident-memory probe (the list
+  // must keep its items whatever is resident: Runtime::buffer_use() matches them to the budget).
+  bool registration = false;
+  {
+    const ScopedStorageProbe capacity(nullptr);
+    registration = accumulator_.registration_buffer_bytes() > 0;
+  }
+  if (registration)
     add("scan registration's plane map (registration.map_max_voxels = " +
             std::to_string(m.payload.registration.map_max_voxels) + ")",
         accumulator_.registration_buffer_bytes());

@@ -92,7 +92,7 @@ std::vector<Runtime::BufferUse> Runtime::buffer_use() const {
   set(budget_items_.graph_slots, bytes);
   if (rings_) set(budget_items_.rings, storage_bytes_at(rings_.get(), sizeof(Rings)));
   const std::vector<Mission::BufferSize> mission = mission_.buffer_sizes();
-  for (std::size_t i = 0; i < mission.size(); ++i) {
+  for (std::size_t i = 0; budget_items_.mission_begin < use.size() && i < mission.size(); ++i) {
     const std::size_t item = budget_items_.mission_begin + i;
     if (item < use.size() && use[item].name == mission[i].name) set(item, mission[i].bytes);
   }

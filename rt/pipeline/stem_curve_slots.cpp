@@ -60,7 +60,7 @@ std::span<const StemCurveRow> StemCurveSlots::translate(std::uint32_t tree_id, s
 }
 
 std::uint64_t StemCurveSlots::buffer_bytes() const noexcept {
-  std::uint64_t bytes = buffer_bytes_of(chunks_, slot_of_tree_);
+  std::uint64_t bytes = sylva::buffer_bytes(slot_of_tree_);
   const std::uint64_t chunk_bytes =
       static_cast<std::uint64_t>(kTreesPerChunk) * rows_per_tree_ * sizeof(StemCurveRow);
   for (const auto& chunk : chunks_) bytes += storage_bytes_at(chunk.get(), chunk_bytes);

@@ -313,6 +313,40 @@ TEST(Runtime, LockstepDeliversEveryScanAndPayload) {
   EXPECT_LE(r.payload_slots_high_water, std::size_t{config.runtime.scheduler.payload_queue_depth});
 }
 
+TEST(Runtime, BufferUseMeasuresEveryBudgetItemWithinItsReservation) {
+  SylvaConfig config = synthetic_config();
+  test::SyntheticSource source(20);
+  hal::ManualClock clock;
+  Runtime runtime;
+  RuntimeOptions options;
+  options.lockstep = true;
+  ASSERT_TRUE(runtime.configure(config, options, source, source, clock));
+  ASSERT_TRUE(runtime.start());
+  ASSERT_TRUE(runtime.join());
+  ASSERT_GE(runtime.report().payloads, 5U);
+  const std::vector<Runtime::BufferUse> use = runtime.buffer_use();
+  const auto& items = runtime.budget().items();
+  ASSERT_EQ(use.size(), items.size());
+  const std::uint64_t slack = 256 * 1024;  // whole pages at the ends of each buffer of an item
+  std::uint64_t resident = 0;
+  for (std::size_t i = 0; i < use.size(); ++i) {
+    EXPECT_EQ(use[i].name, items[i].name);
+    EXPECT_EQ(use[i].reserved_bytes, items[i].bytes) << use[i].name;
+    if (use[i].name.starts_with("revolution assembler")) {  // inside the LiDAR driver
+      EXPECT_FALSE(use[i].resident_bytes);
+      continue;
+    }
+    ASSERT_TRUE(use[i].resident_bytes) << use[i].name;
+    EXPECT_LE(*use[i].resident_bytes, use[i].reserved_bytes + slack) << use[i].name;
+    resident += *use[i].resident_bytes;
+    if (use[i].name.starts_with("payload slots")) {
+      EXPECT_GT(*use[i].resident_bytes, 0U);  // the payloads went through them
+    }
+  }
+  EXPECT_GT(resident, 0U);
+  EXPECT_LT(resident, runtime.budget().total_bytes());  // lock_memory is off: not everything
+}
+
 TEST(Runtime, PayloadHookSeesEveryPayloadThenTheEnd) {
   SylvaConfig config = synthetic_config();
   test::SyntheticSource source(20);

@@ -19,6 +19,8 @@ namespace {
 struct Mapping {
   explicit Mapping(std::size_t bytes) : size(bytes) {
     data = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    // Transparent huge pages set to "always" would fault in 2 MB at a time.
+    if (data != MAP_FAILED) (void)madvise(data, bytes, MADV_NOHUGEPAGE);
   }
   ~Mapping() {
     if (data != MAP_FAILED) munmap(data, size);
@@ -59,8 +61,9 @@ TEST(ResidentMemory, BufferBytesReportsResidentBytesUnderTheProbeOnly) {
     const ScopedStorageProbe probe(&resident_bytes);
     const std::uint64_t resident = buffer_bytes(buffer);
     EXPECT_GE(resident, filled * sizeof(std::uint64_t));
-    // The allocator's header page before the data may be resident too; nothing of the rest.
-    EXPECT_LE(resident, filled * sizeof(std::uint64_t) + 2 * page);
+    // Nothing of the untouched half: the allocator's header page may be resident too, and with
+    // transparent huge pages set to "always" up to one 2 MB page beyond the written part.
+    EXPECT_LE(resident, filled * sizeof(std::uint64_t) + (2u << 20) + 2 * page);
     {
       const ScopedStorageProbe none(nullptr);  // nested: capacity again, then restored
       EXPECT_EQ(buffer_bytes(buffer), capacity_bytes);
@@ -75,6 +78,8 @@ TEST(ResidentMemory, BufferBytesReportsResidentBytesUnderTheProbeOnly) {
   EXPECT_EQ(buffer_bytes(flags), flags.capacity() * sizeof(bool));
 }
 
+// Under ASan or TSan configure_allocator does nothing and succeeds (their allocator is not
+// glibc's).
 TEST(ConfigureAllocator, TakesTheConfigsWholeRange) {
   EXPECT_TRUE(configure_allocator(0).ok());          // glibc's default left alone
   EXPECT_TRUE(configure_allocator(32 * 1024).ok());  // memory.malloc_mmap_threshold_kb's limit
