@@ -32,6 +32,7 @@
 #include "drivers/live/live_sources.hpp"
 #include "drivers/replay/recording_replay.hpp"
 #include "rt/app/cli.hpp"
+#include "rt/json_string.hpp"
 #include "rt/pipeline/live_service.hpp"
 #include "rt/pipeline/marteloscope_adapter.hpp"
 #include "rt/pipeline/peripherals.hpp"
@@ -492,24 +493,6 @@ std::vector<Check> budget_checks(const BudgetConfig& b, const RunReport& r, cons
 
 constexpr double kMiB = 1024.0 * 1024.0;
 
-/// `text` as the inside of a JSON string.
-std::string json_escape(const std::string& text) {
-  std::string out;
-  for (const char c : text) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\u%04x", static_cast<unsigned>(c));
-      out += hex;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
 /// The sized buffers' resident bytes summed (the measured ones).
 double resident_mb(const std::vector<Runtime::BufferUse>& use) {
   double mb = 0.0;
@@ -533,14 +516,16 @@ std::string bench_json(const RunOutcome& o, const Runtime& runtime, const SylvaC
     << ",\n  \"end_rss_mb\": " << num(o.process.rss_mb, 1)
     << ",\n  \"memory_budget_mb\": " << num(config.runtime.memory.memory_budget_mb, 1)
     << ",\n  \"sized_buffers_mb\": "
-    << num(static_cast<double>(runtime.budget().total_bytes()) / (1024.0 * 1024.0), 1)
+    << num(static_cast<double>(runtime.budget().total_bytes()) / kMiB, 1)
     << ",\n  \"sized_buffers_resident_mb\": " << num(resident_mb(use), 1)
     << ",\n  \"embree_high_water_mb\": "
     << num(static_cast<double>(runtime.mission().terrain().embree_high_water_bytes()) / kMiB, 1)
     << ",\n  \"buffers\": [";
   for (std::size_t i = 0; i < use.size(); ++i) {
-    j << (i ? ",\n    " : "\n    ") << "{\"name\": \"" << json_escape(use[i].name)
-      << "\", \"reserved_mb\": " << num(static_cast<double>(use[i].reserved_bytes) / kMiB, 2)
+    std::string name;
+    rt::append_json_string(name, use[i].name);
+    j << (i ? ",\n    " : "\n    ") << "{\"name\": " << name
+      << ", \"reserved_mb\": " << num(static_cast<double>(use[i].reserved_bytes) / kMiB, 2)
       << ", \"resident_mb\": ";
     if (use[i].resident_bytes) {
       j << num(static_cast<double>(*use[i].resident_bytes) / kMiB, 2);

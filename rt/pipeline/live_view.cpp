@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <numbers>
 
+#include "rt/json_string.hpp"
+
 namespace sylva {
 namespace {
 
@@ -48,35 +50,7 @@ class Json {
     return *this;
   }
   Json& str(const std::string& s) {
-    out_ += '"';
-    for (const char c : s) {
-      switch (c) {
-        case '"':
-          out_ += "\\\"";
-          break;
-        case '\\':
-          out_ += "\\\\";
-          break;
-        case '\n':
-          out_ += "\\n";
-          break;
-        case '\r':
-          out_ += "\\r";
-          break;
-        case '\t':
-          out_ += "\\t";
-          break;
-        default:
-          if (static_cast<unsigned char>(c) < 0x20) {
-            char buffer[8];
-            std::snprintf(buffer, sizeof(buffer), "\\u%04x", static_cast<unsigned>(c));
-            out_ += buffer;
-          } else {
-            out_ += c;
-          }
-      }
-    }
-    out_ += '"';
+    rt::append_json_string(out_, s);
     return *this;
   }
   std::string take() { return std::move(out_); }
