@@ -94,17 +94,19 @@ TEST(RuntimeConcurrency, IngestReusesTheMostRecentlyFreedScanSlots) {
 }
 
 TEST(RuntimeConcurrency, ASlowPayloadStageDoesNotHoldTheScans) {
-  // Each payload takes 1 s longer on the mission thread (fault injection) while the 30 scans
+  // The first payload takes 4 s longer on the mission thread (fault injection) while the 30 scans
   // arrive within 0.75 s (4x real time). The accumulator thread keeps taking the scans off their
   // 16 slots and queues the payloads instead: with accumulation and processing on one thread the
-  // scans behind the first slowed payload would fill the slots and be dropped. (Slow enough for
-  // the accumulator to keep up under TSan too.)
+  // scans behind the slowed payload would fill the slots and be dropped. One long delay rather
+  // than a short one per payload: the accumulator has 4 s to assemble the second payload, so the
+  // queueing this test is about happens even under ASan on a loaded machine (a 1 s delay per
+  // payload once let the accumulator fall behind the mission thread there: 1 slot at most).
   SylvaConfig config = small_config();
   config.runtime.scheduler.fault_stage = FaultStage::kPayload;
   config.runtime.memory.scan_slots = 16;
-  config.runtime.scheduler.fault_delay_ms = 1000.0;
+  config.runtime.scheduler.fault_delay_ms = 4000.0;
   config.runtime.scheduler.fault_first_payload = 0;
-  config.runtime.scheduler.fault_payload_count = 0;  // every payload
+  config.runtime.scheduler.fault_payload_count = 1;
   config.runtime.scheduler.payload_queue_depth = 8;  // room for all the payloads of this test
   hal::SteadyClock clock;
   test::SyntheticSource source(30, &clock, 4.0);
