@@ -238,20 +238,40 @@ Result<std::unique_ptr<TreeStore>> TreeStore::open(const std::string& directory)
   return std::unique_ptr<TreeStore>(new TreeStore(path, std::move(db)));
 }
 
-Status TreeStore::append_payload(const PayloadRecord& record) {
+Status TreeStore::append_payload(const PayloadRecord& record, std::span<const MetaEntry> meta) {
   const std::vector<std::byte> blob = encode_payload(record);
-  Statement st(db_->handle, "INSERT INTO payloads (stamp_ns, crc, data) VALUES (?, ?, ?)");
-  if (st.s == nullptr) return db_->error(path_, "prepare insert");
-  sqlite3_bind_int64(st.s, 1, record.stamp_ns);
-  sqlite3_bind_int64(st.s, 2, crc32(blob));
-  sqlite3_bind_blob64(st.s, 3, blob.data(), blob.size(), SQLITE_STATIC);
-  const int rc = sqlite3_step(st.s);
-  if (rc == SQLITE_CONSTRAINT || (rc & 0xFF) == SQLITE_CONSTRAINT) {
-    return fail(ErrorCode::kInvalidArgument,
-                path_ + ": payload " + std::to_string(record.stamp_ns) + " is already stored");
+  const std::string what = "payload " + std::to_string(record.stamp_ns) + " not stored";
+  // One transaction: the payload row and the meta rows commit (one WAL fsync) or vanish together.
+  if (auto s = db_->exec(path_, "BEGIN IMMEDIATE"); !s) return s;
+  const auto rollback = [this](Error e) -> Status {
+    (void)db_->exec(path_, "ROLLBACK");  // fails harmlessly when SQLite already rolled back
+    return e;
+  };
+  {
+    Statement st(db_->handle, "INSERT INTO payloads (stamp_ns, crc, data) VALUES (?, ?, ?)");
+    if (st.s == nullptr) return rollback(db_->error(path_, "prepare insert"));
+    sqlite3_bind_int64(st.s, 1, record.stamp_ns);
+    sqlite3_bind_int64(st.s, 2, crc32(blob));
+    sqlite3_bind_blob64(st.s, 3, blob.data(), blob.size(), SQLITE_STATIC);
+    const int rc = sqlite3_step(st.s);
+    if ((rc & 0xFF) == SQLITE_CONSTRAINT) {
+      return rollback(
+          fail(ErrorCode::kInvalidArgument,
+               path_ + ": payload " + std::to_string(record.stamp_ns) + " is already stored"));
+    }
+    if (rc != SQLITE_DONE) return rollback(db_->error(path_, what));
   }
-  if (rc != SQLITE_DONE) {
-    return db_->error(path_, "payload " + std::to_string(record.stamp_ns) + " not stored");
+  for (const MetaEntry& m : meta) {
+    Statement st(db_->handle, "INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)");
+    if (st.s == nullptr) return rollback(db_->error(path_, "prepare meta"));
+    sqlite3_bind_text(st.s, 1, m.key.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st.s, 2, m.value.c_str(), -1, SQLITE_TRANSIENT);
+    if (sqlite3_step(st.s) != SQLITE_DONE) {
+      return rollback(db_->error(path_, what + " (meta '" + m.key + "')"));
+    }
+  }
+  if (auto s = db_->exec(path_, "COMMIT"); !s) {
+    return rollback(db_->error(path_, what + " (commit)"));
   }
   return {};
 }

@@ -60,6 +60,12 @@ struct PoseGraphRecord {
   std::vector<StampedPose> keyframes;
 };
 
+/// A mission attribute (TreeStore::set_meta, TreeStore::append_payload).
+struct MetaEntry {
+  std::string key;
+  std::string value;
+};
+
 /// Everything a store holds, in append order.
 struct StoreContents {
   std::vector<PayloadRecord> payloads;
@@ -75,9 +81,11 @@ class TreeStore {
   TreeStore(const TreeStore&) = delete;
   TreeStore& operator=(const TreeStore&) = delete;
 
-  /// Appends one payload; returns once it is durable. kInvalidArgument for a stamp already
-  /// stored; kIo (disk full, I/O error) with nothing of this record stored.
-  Status append_payload(const PayloadRecord& record);
+  /// Appends one payload and sets `meta` (key/value pairs, as set_meta) in the same commit:
+  /// a crash leaves both or neither (the daemon's resume bound must never lag its payloads).
+  /// Returns once it is durable. kInvalidArgument for a stamp already stored; kIo (disk full,
+  /// I/O error); on any error nothing of this call is stored.
+  Status append_payload(const PayloadRecord& record, std::span<const MetaEntry> meta = {});
   /// Stores a pose-graph update (replacing older ones), durably.
   Status append_pose_graph(std::uint64_t version, std::span<const StampedPose> keyframes);
   /// Sets a mission attribute (e.g. the output offset), durably.

@@ -47,7 +47,10 @@ void StoreRecorder::on_payload(const PayloadObservation& o) {
       stored_pose_version_ = poses.version();
     }
   }
-  if (auto s = store_.append_payload(to_store_record(o)); !s) {
+  // The resume bound commits with its payload: a crash between two commits once left a stored
+  // payload without its bound, and the resumed mission accumulated and stored its scans again.
+  const store::MetaEntry bound[] = {{"last_scan_ns", std::to_string(o.last_scan_ns)}};
+  if (auto s = store_.append_payload(to_store_record(o), bound); !s) {
     ++failures_;
     if (s.error().message != last_error_) {
       std::fprintf(stderr, "sylva: warning: tree store: %s\n", s.error().message.c_str());
@@ -56,11 +59,6 @@ void StoreRecorder::on_payload(const PayloadObservation& o) {
     return;
   }
   ++appended_;
-  // After the payload's commit: a crash between the two leaves the previous bound, and a resumed
-  // mission re-accumulates at most the second half of this payload (docs/EXPORTS.md).
-  if (auto s = store_.set_meta("last_scan_ns", std::to_string(o.last_scan_ns)); !s) {
-    ++failures_;
-  }
 }
 
 Status StoreRecorder::mark_finished() { return store_.set_meta("finished", "1"); }

@@ -55,7 +55,7 @@ class StoreRecorder {
 };
 
 /// Where a restarted daemon resumes: a store's contents, the newest scan its payloads hold
-/// (meta `last_scan_ns`, written after each payload), and whether the mission ended (meta
+/// (meta `last_scan_ns`, committed with each payload), and whether the mission ended (meta
 /// `finished`).
 struct ResumePoint {
   store::StoreContents contents;

@@ -84,6 +84,10 @@ final=$(stored)
 [ "$final" -ge "$before" ] || fail "the final store holds $final payloads, it held $before"
 
 awk -F, -v pos="$POS_TOL_M" -v dbh="$DBH_TOL_M" -v slack="$TREE_SLACK" \
-  -f "$(dirname "$0")/compare_trees.awk" "$work/ref/trees.csv" "$work/out/trees.csv" ||
+  -f "$(dirname "$0")/compare_trees.awk" "$work/ref/trees.csv" "$work/out/trees.csv" || {
+  # Which runs resumed what: a resume bound behind its payloads shows as "scans after" a stamp
+  # older than the payloads it resumed.
+  grep -H "resumed the mission\|a new mission begins" "$work"/run_*.log "$work/final.log"
   fail "the resumed tree list differs from the reference"
+}
 echo "ok: $kills kills ($resumed_runs restarts resumed, $completed runs ended before their kill), final store $final payloads (reference $ref_payloads)"

@@ -1,5 +1,6 @@
 // TreeStore: round trip, SIGKILL at 20 random moments of a writer process (every acknowledged
-// payload is present and intact, the store reopens, appending continues), and disk full
+// payload is present and intact, the meta committed with it too, the store reopens, appending
+// continues), and disk full
 // (RLIMIT_FSIZE in a child: the failure is reported, nothing stored before it is lost).
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -89,16 +90,27 @@ TEST(TreeStore, RoundTripAndDuplicateStamp) {
     for (std::uint64_t i = 0; i < 4; ++i) ASSERT_TRUE((*store)->append_payload(make_record(i)));
     const std::vector<StampedPose> graph = {{1, {{1, 2, 3}, {}}}, {2, {{4, 5, 6}, {}}}};
     ASSERT_TRUE((*store)->append_pose_graph(7, graph));
-    const auto dup = (*store)->append_payload(make_record(2));
+    const MetaEntry bound[] = {{"last_scan_ns", "4"}};
+    ASSERT_TRUE((*store)->append_payload(make_record(4), bound));
+    // A refused payload takes its meta with it.
+    const MetaEntry stale[] = {{"last_scan_ns", "99"}};
+    const auto dup = (*store)->append_payload(make_record(2), stale);
     ASSERT_FALSE(dup);
     EXPECT_EQ(dup.error().code, ErrorCode::kInvalidArgument);
+    EXPECT_NE(dup.error().message.find("payload 3000000000 is already stored"), std::string::npos)
+        << dup.error().message;
+    // The store is usable after the rolled-back transaction.
+    ASSERT_TRUE((*store)->set_meta("other", "x"));
   }
   auto store = TreeStore::open(dir);
   ASSERT_TRUE(store);
   auto contents = (*store)->load();
   ASSERT_TRUE(contents) << contents.error().describe();
-  ASSERT_EQ(contents->payloads.size(), 4u);
-  for (std::uint64_t i = 0; i < 4; ++i) EXPECT_TRUE(matches(contents->payloads[i], i));
+  ASSERT_EQ(contents->payloads.size(), 5u);
+  for (std::uint64_t i = 0; i < 5; ++i) EXPECT_TRUE(matches(contents->payloads[i], i));
+  const auto bound = (*store)->meta("last_scan_ns");
+  ASSERT_TRUE(bound && *bound);
+  EXPECT_EQ(**bound, "4");
   ASSERT_TRUE(contents->pose_graph.has_value());
   EXPECT_EQ(contents->pose_graph->version, 7u);
   ASSERT_EQ(contents->pose_graph->keyframes.size(), 2u);
@@ -110,7 +122,8 @@ TEST(TreeStore, Crc32KnownValue) {
   EXPECT_EQ(crc32(std::as_bytes(std::span(text, 9))), 0xCBF43926u);
 }
 
-/// Child: opens the store, appends from its current count on, and after each durable append
+/// Child: opens the store, appends from its current count on, each payload with meta `last`
+/// (its index) in the same commit, as the daemon's resume bound; after each durable append
 /// writes the index to `ack_fd`. Never returns.
 [[noreturn]] void writer_child(const std::string& dir, int ack_fd) {
   auto store = TreeStore::open(dir);
@@ -118,7 +131,8 @@ TEST(TreeStore, Crc32KnownValue) {
   auto count = (*store)->payload_count();
   if (!count) _exit(4);
   for (std::uint64_t i = *count;; ++i) {
-    if (!(*store)->append_payload(make_record(i))) _exit(5);
+    const MetaEntry last[] = {{"last", std::to_string(i)}};
+    if (!(*store)->append_payload(make_record(i), last)) _exit(5);
     if (::write(ack_fd, &i, sizeof i) != static_cast<ssize_t>(sizeof i)) _exit(6);
   }
 }
@@ -172,6 +186,12 @@ TEST(TreeStore, SigkillAtTwentyRandomMomentsLosesNothingAcknowledged) {
     ASSERT_LE(contents->payloads.size(), acknowledged + 1) << "round " << round;
     for (std::uint64_t k = 0; k < contents->payloads.size(); ++k) {
       ASSERT_TRUE(matches(contents->payloads[k], k)) << "round " << round;
+    }
+    // The meta committed with each payload names the newest one stored, never an older one.
+    if (!contents->payloads.empty()) {
+      const auto last = (*store)->meta("last");
+      ASSERT_TRUE(last && *last) << "round " << round << ": no meta with the payloads";
+      EXPECT_EQ(**last, std::to_string(contents->payloads.size() - 1)) << "round " << round;
     }
     acknowledged = contents->payloads.size();
   }
