@@ -20,7 +20,8 @@ double distance(const Point3d& a, const Point3d& b) {
 
 Status PayloadAccumulator::configure(const PayloadConfig& config, std::size_t max_points_per_scan,
                                      std::size_t max_payload_points,
-                                     std::size_t max_odometry_samples) {
+                                     std::size_t max_odometry_samples,
+                                     PayloadBuffer payload_buffer) {
   if (max_odometry_samples < 4) {
     return fail(ErrorCode::kInvalidArgument,
                 "accumulator: need room for at least 4 odometry poses");
@@ -29,7 +30,9 @@ Status PayloadAccumulator::configure(const PayloadConfig& config, std::size_t ma
   odometry_.allocate(max_odometry_samples);
   path_distance_m_.allocate(max_odometry_samples);
   scan_buffer_.allocate(max_points_per_scan);
-  payload_points_.allocate(max_payload_points);
+  max_payload_points_ = max_payload_points;
+  payload_buffer_ = payload_buffer;
+  payload_points_.allocate(payload_buffer == PayloadBuffer::kOwn ? max_payload_points : 0);
   path_.allocate(static_cast<std::size_t>(config.path_length_m * 2.0) + 64);
   corrections_.allocate(config.registration.max_iterations > 0 ? max_odometry_samples : 0);
   if (auto s = registration_.configure(config.registration, max_points_per_scan); !s) return s;

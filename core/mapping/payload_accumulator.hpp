@@ -63,9 +63,15 @@ class PointSink {
 
 class PayloadAccumulator {
  public:
+  /// Where finish() puts a payload's points.
+  enum class PayloadBuffer {
+    kOwn,  ///< a buffer of max_payload_points of its own: finish(sink) and finish(sink, out)
+    kCallerSupplied  ///< none: only finish(sink, out) (a daemon with its payload slots)
+  };
   /// Sizes the buffers. Start-up only.
   Status configure(const PayloadConfig& config, std::size_t max_points_per_scan,
-                   std::size_t max_payload_points, std::size_t max_odometry_samples);
+                   std::size_t max_payload_points, std::size_t max_odometry_samples,
+                   PayloadBuffer payload_buffer = PayloadBuffer::kOwn);
 
   /// Adds an odometry pose T_odom_sensor (strictly increasing stamps; older ones are ignored).
   void add_odometry(const StampedPose& pose);
@@ -75,7 +81,8 @@ class PayloadAccumulator {
   /// True when the current payload has reached its length (or duration).
   [[nodiscard]] bool payload_complete() const;
   /// Completes the current payload into the accumulator's own buffer; the view is valid until
-  /// the next call.
+  /// the next call. With PayloadBuffer::kCallerSupplied there is none: every point is dropped
+  /// (counted by the sink as over capacity); use finish(sink, out).
   std::optional<PayloadView> finish(PointSink& sink);
   /// Completes the current payload into `out` instead (the sink's finish() clears it first): the
   /// view's points live in `out`, so one thread may process a payload while another accumulates the
@@ -84,7 +91,11 @@ class PayloadAccumulator {
   /// payload_capacity() does for finish(sink): give it the same for the same payload. Never
   /// allocates.
   std::optional<PayloadView> finish(PointSink& sink, FixedVector<Point3f>& out);
-  [[nodiscard]] std::size_t payload_capacity() const noexcept { return payload_points_.capacity(); }
+  /// The most points a payload holds (configure()'s max_payload_points), own buffer or not.
+  [[nodiscard]] std::size_t payload_capacity() const noexcept { return max_payload_points_; }
+  [[nodiscard]] bool has_own_payload_buffer() const noexcept {
+    return payload_buffer_ == PayloadBuffer::kOwn;
+  }
   [[nodiscard]] std::size_t path_capacity() const noexcept { return path_.capacity(); }
   /// The newest odometry stamp (the runtime uses it to hold scans).
   [[nodiscard]] StampNs latest_odometry_ns() const;
@@ -116,7 +127,9 @@ class PayloadAccumulator {
   PayloadConfig config_{};
   FixedVector<StampedPose> odometry_;  // ring-like: trimmed to the current payload
   FixedVector<Point3f> scan_buffer_;
-  FixedVector<Point3f> payload_points_;
+  FixedVector<Point3f> payload_points_;  // empty with PayloadBuffer::kCallerSupplied
+  std::size_t max_payload_points_ = 0;
+  PayloadBuffer payload_buffer_ = PayloadBuffer::kOwn;
   FixedVector<Point3f> path_;
   FixedVector<double> path_distance_m_;  // cumulative distance at each odometry sample
   ScanRegistration registration_;

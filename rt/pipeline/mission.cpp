@@ -145,8 +145,10 @@ Status Mission::configure(const SylvaConfig& config, const MissionOptions& optio
   const auto voxel_entries = static_cast<std::size_t>(
       std::ceil(static_cast<double>(payload_points) * m.payload.voxel_buffer_ratio));
   if (auto s = voxel_sink_->configure(voxel_entries, m.payload.voxel_size_m); !s) return s;
-  if (auto s = accumulator_.configure(m.payload, config.runtime.memory.max_points_per_scan,
-                                      payload_points, 20'000);
+  if (auto s = accumulator_.configure(
+          m.payload, config.runtime.memory.max_points_per_scan, payload_points, 20'000,
+          options.payloads_into_slots ? PayloadAccumulator::PayloadBuffer::kCallerSupplied
+                                      : PayloadAccumulator::PayloadBuffer::kOwn);
       !s) {
     return s;
   }
@@ -365,7 +367,10 @@ void Mission::complete_payload() {
 bool Mission::take_payload(CompletedPayload& out) {
   // Into the slot itself when it has the accumulator's capacity (allocate_payload()): the payload
   // is not copied, and the accumulator's own buffer stays untouched, not resident.
-  const bool direct = out.points.capacity() == accumulator_.payload_capacity();
+  // Without a buffer of its own (payloads_into_slots) the accumulator writes into any slot; its
+  // capacity bounds the points, as payload.max_points does.
+  const bool direct = out.points.capacity() == accumulator_.payload_capacity() ||
+                      !accumulator_.has_own_payload_buffer();
   auto payload =
       direct ? accumulator_.finish(*voxel_sink_, out.points) : accumulator_.finish(*voxel_sink_);
   accumulation_.voxel_dropped = voxel_sink_->dropped();

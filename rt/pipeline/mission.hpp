@@ -152,6 +152,10 @@ struct MissionOptions {
   /// Payload points may lie anywhere (a static scan processed as one payload), not only within
   /// payload.range_crop_m of the sensor: the cloth is sized by terrain.max_cloth_cells.
   bool uncropped_payloads = false;
+  /// Every payload is taken into a slot from allocate_payload() (the daemon's payload slots):
+  /// the accumulator keeps no payload buffer of its own (payload.max_points fewer points
+  /// reserved, and none made resident by memory.lock_memory's mlockall).
+  bool payloads_into_slots = false;
 };
 
 /// Work the runtime's scheduler may shed (rt/degradation_ladder.hpp). The default sheds nothing,

@@ -107,6 +107,9 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
                           hal::LidarSource& lidar, hal::PoseSource& poses, hal::Clock& clock) {
   config_ = config;
   options_ = options;
+  // Every payload goes into one of the payload slots (hand_over_payload): the accumulator needs
+  // no payload buffer of its own.
+  options_.mission.payloads_into_slots = true;
   lidar_ = &lidar;
   poses_ = &poses;
   clock_ = &clock;
@@ -144,7 +147,7 @@ Status Runtime::configure(const SylvaConfig& config, const RuntimeOptions& optio
 
   // Then Mission's, as its configure() sized them (its stages size themselves, so their exact
   // figures exist only afterwards), before any thread starts or the runtime allocates.
-  if (auto s = mission_.configure(config, options.mission); !s) return s;
+  if (auto s = mission_.configure(config, options_.mission); !s) return s;
   budget_items_.mission_begin = budget_.items().size();
   for (const Mission::BufferSize& b : mission_.buffer_sizes()) budget_.add(b.name, b.bytes);
   CompletedPayload sizing;  // the slots' capacities, as Mission's accumulator has them

@@ -136,10 +136,16 @@ TEST_F(AccumulatorTest, WithoutDeskewTheErrorWouldBeCentimetres) {
 }
 
 TEST_F(AccumulatorTest, FinishingIntoASlotGivesTheSamePayloadAsIntoItsOwnBuffer) {
-  // A second accumulator fed the same scans finishes into a buffer of its own (the daemon's
-  // payload slot): the same points, path and stamps, payload after payload.
+  // A second accumulator fed the same scans, configured without a payload buffer of its own,
+  // finishes into a buffer it is given (the daemon's payload slot): the same points, path and
+  // stamps, payload after payload, and 500'000 points fewer reserved.
   PayloadAccumulator other;
-  ASSERT_TRUE(other.configure(PayloadConfig{}, 10'000, 500'000, 10'000));
+  ASSERT_TRUE(other.configure(PayloadConfig{}, 10'000, 500'000, 10'000,
+                              PayloadAccumulator::PayloadBuffer::kCallerSupplied));
+  EXPECT_FALSE(other.has_own_payload_buffer());
+  EXPECT_TRUE(accumulator.has_own_payload_buffer());
+  EXPECT_EQ(other.payload_capacity(), accumulator.payload_capacity());
+  EXPECT_EQ(accumulator.buffer_bytes() - other.buffer_bytes(), 500'000 * sizeof(Point3f));
   CollectSink other_sink{500'000};
   FixedVector<Point3f> slot(other.payload_capacity());
   ASSERT_TRUE(slot.try_push_back({1.0f, 2.0f, 3.0f}));  // cleared by finish()

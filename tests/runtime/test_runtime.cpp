@@ -347,6 +347,28 @@ TEST(Runtime, BufferUseMeasuresEveryBudgetItemWithinItsReservation) {
   EXPECT_LT(resident, runtime.budget().total_bytes());  // lock_memory is off: not everything
 }
 
+TEST(Runtime, TheAccumulatorKeepsNoPayloadBufferOfItsOwn) {
+  // Every payload goes into a payload slot, so the daemon's accumulator reserves payload.max_points
+  // fewer points than `sylva process`'s (which memory.lock_memory would otherwise make resident).
+  SylvaConfig config = synthetic_config();
+  const auto accumulator_bytes = [](const auto& items) -> std::uint64_t {
+    for (const auto& item : items) {
+      if (item.name.starts_with("payload accumulator")) return item.bytes;
+    }
+    return 0;
+  };
+  Mission mission;
+  ASSERT_TRUE(mission.configure(config));
+  const std::uint64_t own = accumulator_bytes(mission.buffer_sizes());
+  test::SyntheticSource source(20);
+  hal::ManualClock clock;
+  Runtime runtime;
+  ASSERT_TRUE(runtime.configure(config, {}, source, source, clock));
+  const std::uint64_t daemon = accumulator_bytes(runtime.budget().items());
+  ASSERT_GT(daemon, 0U);
+  EXPECT_EQ(own - daemon, std::uint64_t{config.method.payload.max_points} * sizeof(Point3f));
+}
+
 TEST(Runtime, PayloadHookSeesEveryPayloadThenTheEnd) {
   SylvaConfig config = synthetic_config();
   test::SyntheticSource source(20);
