@@ -92,7 +92,11 @@ std::vector<Mission::BufferSize> Mission::buffer_sizes() const {
     add("voxel filter (payload.max_points = " + payload +
             " x payload.voxel_buffer_ratio = " + fmt(m.payload.voxel_buffer_ratio, 2) + ")",
         voxel_sink_->buffer_bytes());
-  add("payload accumulator (payload.max_points = " + payload + ")", accumulator_.buffer_bytes());
+  add(accumulator_.has_own_payload_buffer()
+          ? "payload accumulator (payload.max_points = " + payload + ")"
+          : std::string(
+                "payload accumulator (no payload buffer: payloads go into the payload slots)"),
+      accumulator_.buffer_bytes());
   // Whether the plane map exists, from its capacity even under a resident-memory probe (the list
   // must keep its items whatever is resident: Runtime::buffer_use() matches them to the budget).
   bool registration = false;
