@@ -181,6 +181,7 @@ bool PayloadAccumulator::payload_complete() const {
 }
 
 std::optional<PayloadView> PayloadAccumulator::finish(PointSink& sink) {
+  if (payload_buffer_ != PayloadBuffer::kOwn) return std::nullopt;  // finish(sink, out) only
   return finish(sink, payload_points_);
 }
 

@@ -81,8 +81,8 @@ class PayloadAccumulator {
   /// True when the current payload has reached its length (or duration).
   [[nodiscard]] bool payload_complete() const;
   /// Completes the current payload into the accumulator's own buffer; the view is valid until
-  /// the next call. With PayloadBuffer::kCallerSupplied there is none: every point is dropped
-  /// (counted by the sink as over capacity); use finish(sink, out).
+  /// the next call. With PayloadBuffer::kCallerSupplied there is none: nullopt, and the payload
+  /// stays open for finish(sink, out).
   std::optional<PayloadView> finish(PointSink& sink);
   /// Completes the current payload into `out` instead (the sink's finish() clears it first): the
   /// view's points live in `out`, so one thread may process a payload while another accumulates the

@@ -242,9 +242,18 @@ Status TreeStore::append_payload(const PayloadRecord& record, std::span<const Me
   const std::vector<std::byte> blob = encode_payload(record);
   const std::string what = "payload " + std::to_string(record.stamp_ns) + " not stored";
   // One transaction: the payload row and the meta rows commit (one WAL fsync) or vanish together.
-  if (auto s = db_->exec(path_, "BEGIN IMMEDIATE"); !s) return s;
+  // Every path out of it either commits or rolls back, so the connection is back in autocommit
+  // mode afterwards (a transaction left open would swallow later set_meta calls until close).
+  if (sqlite3_get_autocommit(db_->handle) == 0) {
+    return fail(ErrorCode::kInternal, path_ + ": " + what + ": a transaction is still open");
+  }
+  if (auto s = db_->exec(path_, "BEGIN IMMEDIATE"); !s) return db_->error(path_, what + " (begin)");
   const auto rollback = [this](Error e) -> Status {
-    (void)db_->exec(path_, "ROLLBACK");  // fails harmlessly when SQLite already rolled back
+    // Fails harmlessly when SQLite already rolled back (e.g. after a failed COMMIT).
+    if (sqlite3_get_autocommit(db_->handle) == 0) (void)db_->exec(path_, "ROLLBACK");
+    if (sqlite3_get_autocommit(db_->handle) == 0) {
+      e.message += " (and the transaction could not be rolled back)";
+    }
     return e;
   };
   {

@@ -10,7 +10,8 @@
 // commit has been fsync'ed); a record is checked against its CRC-32 when loaded.
 // Disk full: the append fails with kIo, the transaction is rolled back, everything committed
 // before stays intact, and a later append can succeed when space is back.
-// Uses core/base types only. Not thread-safe: one owner (the daemon's store thread).
+// Uses core/base types only. Not thread-safe: one owner at a time (in the daemon the mission
+// thread, through the payload observer, then the main thread after the threads have joined).
 #pragma once
 
 #include <cstdint>

@@ -112,7 +112,14 @@ Result<std::unique_ptr<store::TreeStore>> open_store_and_resume(const char* who,
     }
     std::fprintf(stderr, "%s: resumed the mission in %s: %zu payloads, scans after %.3f s\n", who,
                  directory.c_str(), point->contents.payloads.size(),
-                 to_seconds(point->last_scan_ns));
+                 to_seconds(mission.resumed_after_ns()));
+    if (mission.resumed_after_ns() > point->last_scan_ns) {
+      // A store written before the bound was committed with its payload (2026-12-24) may lag.
+      std::fprintf(stderr,
+                   "%s: warning: %s: meta 'last_scan_ns' (%.3f s) is older than the newest stored "
+                   "payload; scans after that payload's centre stamp are taken again\n",
+                   who, directory.c_str(), to_seconds(point->last_scan_ns));
+    }
   }
   return std::move(*opened);
 }

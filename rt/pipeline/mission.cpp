@@ -682,8 +682,9 @@ void Mission::collect_left_out_clusters() {
 
 void Mission::finish() {
   merge_accumulation_counters(accumulation_);  // the runtime's accumulator thread has ended
-  // The last partial payload carries data too: process it rather than lose it.
-  if (accumulator_.stats().scans > 0) complete_payload();
+  // The last partial payload carries data too: process it rather than lose it. (With
+  // payloads_into_slots the runtime's accumulator thread has handed it over already.)
+  if (accumulator_.stats().scans > 0 && accumulator_.has_own_payload_buffer()) complete_payload();
   retry_held_payloads(true);
   // A last merge pass: duplicates appear between pose-graph updates too (a cluster whose axis
   // point fell just outside its tree's reach).

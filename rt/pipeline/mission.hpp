@@ -246,6 +246,9 @@ class Mission {
   /// replay fed again from its start, or a live stream, goes on where the store ends. Odometry
   /// before the stored poses' end is only used to tie the odometry frame to them.
   Status resume(const store::StoreContents& contents, StampNs resume_after_ns);
+  /// The stamp resume() skips scans up to: `resume_after_ns`, or the newest stored payload's
+  /// centre stamp when that is later (a bound that lags the payloads).
+  [[nodiscard]] StampNs resumed_after_ns() const { return resume_after_ns_; }
 
   [[nodiscard]] const TreeManager& trees() const { return tree_manager_; }
   [[nodiscard]] const std::vector<TreeResult>& results() const { return results_; }

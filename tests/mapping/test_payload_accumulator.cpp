@@ -163,6 +163,8 @@ TEST_F(AccumulatorTest, FinishingIntoASlotGivesTheSamePayloadAsIntoItsOwnBuffer)
       other.add_scan(header, pts, other_sink);
     }
     const auto own = accumulator.finish(sink);
+    // Without a buffer of its own it finishes only into one it is given; the payload stays open.
+    EXPECT_FALSE(other.finish(other_sink).has_value());
     const auto into = other.finish(other_sink, slot);
     ASSERT_TRUE(own && into) << "payload " << payload;
     EXPECT_EQ(into->points.data(), slot.data());

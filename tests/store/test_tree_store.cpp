@@ -111,6 +111,9 @@ TEST(TreeStore, RoundTripAndDuplicateStamp) {
   const auto bound = (*store)->meta("last_scan_ns");
   ASSERT_TRUE(bound && *bound);
   EXPECT_EQ(**bound, "4");
+  const auto other = (*store)->meta("other");  // committed, not swallowed by an open transaction
+  ASSERT_TRUE(other && *other);
+  EXPECT_EQ(**other, "x");
   ASSERT_TRUE(contents->pose_graph.has_value());
   EXPECT_EQ(contents->pose_graph->version, 7u);
   ASSERT_EQ(contents->pose_graph->keyframes.size(), 2u);
