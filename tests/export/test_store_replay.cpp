@@ -113,6 +113,7 @@ TEST(MissionResume, RestoresTheStoredTreesAndSkipsTheirScans) {
   ASSERT_TRUE(mission.configure(config, options));
   const StampNs bound = 35'000'000'000LL;  // the newest scan the stored payloads hold
   ASSERT_TRUE(mission.resume(contents, bound));
+  EXPECT_EQ(mission.resumed_after_ns(), bound);
   EXPECT_EQ(mission.counters().payloads_restored, 3u);
   EXPECT_EQ(mission.trees().alive_tree_count(), 4u);  // three trees and the sapling, each once
   // Scans the store already holds are skipped; a later one goes into the accumulator.
@@ -143,6 +144,20 @@ TEST(MissionResume, RestoresTheStoredTreesAndSkipsTheirScans) {
   // A mission that has started cannot be resumed into.
   const Status again = mission.resume(contents, bound);
   EXPECT_FALSE(again);
+}
+
+TEST(MissionResume, ABoundOlderThanThePayloadsGivesWayToTheNewestPayload) {
+  // A store whose bound lags its payloads (written before the bound committed with its payload):
+  // scans are skipped up to the newest payload's centre stamp at least, and sylva run warns.
+  const exports::test::ScratchDir scratch("resume_lagging");
+  const store::StoreContents contents = synthetic_store(scratch.path() + "/store");
+  StampNs newest = 0;
+  for (const store::PayloadRecord& p : contents.payloads) newest = std::max(newest, p.stamp_ns);
+  ASSERT_GT(newest, 0);
+  Mission mission;
+  ASSERT_TRUE(mission.configure(SylvaConfig{}));
+  ASSERT_TRUE(mission.resume(contents, 0));
+  EXPECT_EQ(mission.resumed_after_ns(), newest);
 }
 
 TEST(MissionResume, ResumePointReadsTheMetaAndNamesABadValue) {
