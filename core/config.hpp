@@ -126,7 +126,12 @@ struct ReconstructionConfig {
   double slice_thickness_m = 0.3;                ///< published code
   double first_slice_height_m = 0.3;
   double max_centre_step_m = 0.1;  ///< per slice (published code)
-  double radius_window_low = 0.9;  ///< fraction of the previous radius
+  /// Smallest radius as a fraction of the previous slice's. The published code's 0.9 stops the
+  /// stack where a stem tapers faster than 10 % per slice: a stem narrowing to its tip at height H
+  /// shrinks by (H - h - 1) / (H - h) per metre, below 0.9 in its last 10 m, and broad-leaf
+  /// stems taper that fast in the crown. 0.8 follows them to 5 m below the tip
+  /// (docs/RESULTS_LOG.md, "A wider radius window").
+  double radius_window_low = 0.8;
   double radius_window_high = 1.05;
   std::int32_t max_slice_failures = 5;
   double dbh_height_m = 1.3;
@@ -147,6 +152,15 @@ struct ReconstructionConfig {
   /// (RESULTS_LOG.md, "Registering the scans of a payload"); 5.0 turns it on.
   double sapling_max_stem_height_m = 0.0;
   double sapling_max_dbh_m = 0.20;
+  /// Not in the paper: a tree whose DBH estimate is below sapling_max_dbh_m is listed only when
+  /// its clusters' segmentation cylinders (twice their mean radius) reach min_listed_dbh_m too.
+  /// On the simulated plots every sapling (1 to 5 cm) listed without this rule read 6.4 to 7.6 cm
+  /// in its segmentation cylinders but 8 to 10 cm in its reconstruction (probably the merged
+  /// breast-height slice of several payloads' clusters, whose circle centres a 2 cm stem does
+  /// not pin down), while no true tree's cylinders read below 8.4 cm (docs/RESULTS_LOG.md, "Both
+  /// estimates must reach the caliper limit"). A thicker estimate is listed on its own: a thick
+  /// stem's cylinder may miss. false: the reconstructed DBH alone decides.
+  bool caliper_reads_cylinders = true;
   /// Not in the paper: in a mission of at least this many payloads, a tree needs clusters from
   /// this many of them to be listed (it is counted, not listed, until then). A payload covers
   /// 20 m of path and sees 20 m around it, so a stem in the plot is seen by several; what one

@@ -32,7 +32,7 @@ struct ProcessArgs {
 
 void print_summary(const Mission& mission, double seconds) {
   std::uint32_t alive = 0, reconstructed = 0, with_dbh = 0, below_caliper = 0, saplings = 0,
-                few_payloads = 0;
+                few_payloads = 0, thin_cylinders = 0;
   double dbh_sum = 0;
   for (const TreeRecord& t : mission.trees().trees()) {
     if (!t.alive) continue;
@@ -48,6 +48,9 @@ void print_summary(const Mission& mission, double seconds) {
       case TreeListing::kTooFewPayloads:
         ++few_payloads;
         continue;
+      case TreeListing::kCylindersBelowCaliper:
+        ++thin_cylinders;
+        continue;
     }
     ++alive;
     if (t.id < mission.results().size() && mission.results()[t.id].reconstructed) {
@@ -62,10 +65,12 @@ void print_summary(const Mission& mission, double seconds) {
   std::printf(
       "sylva process: %llu payloads, %llu clusters, %u trees (%u reconstructed, %u with DBH, mean "
       "DBH %.3f m) in %.1f s; not listed: %u thinner stems below the caliper limit, %u short "
-      "thin stems (saplings), %u seen by fewer than reconstruction.min_listed_payloads payloads\n",
+      "thin stems (saplings), %u seen by fewer than reconstruction.min_listed_payloads payloads, "
+      "%u "
+      "thin stems whose segmentation cylinders are below the caliper limit\n",
       static_cast<unsigned long long>(c.payloads), static_cast<unsigned long long>(c.clusters),
       alive, reconstructed, with_dbh, with_dbh ? dbh_sum / with_dbh : 0.0, seconds, below_caliper,
-      saplings, few_payloads);
+      saplings, few_payloads, thin_cylinders);
   const TreeManagerStats& tm = mission.trees().stats();
   std::printf(
       "  tree database: %llu of %llu cluster points stored (tree_manager.max_cluster_points); "

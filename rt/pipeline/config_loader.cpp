@@ -450,6 +450,10 @@ const std::vector<Field>& schema() {
     s.push_back(real("reconstruction", "sapling_max_dbh_m",
                      SYLVA_AT(method.reconstruction.sapling_max_dbh_m), 0.0, 2.0,
                      "... (a sapling; 0 for either disables the rule)"));
+    s.push_back(boolean("reconstruction", "caliper_reads_cylinders",
+                        SYLVA_AT(method.reconstruction.caliper_reads_cylinders),
+                        "a tree thinner than sapling_max_dbh_m is listed only when its "
+                        "segmentation cylinders reach min_listed_dbh_m too"));
     s.push_back(integer("reconstruction", "min_listed_payloads",
                         SYLVA_AT(method.reconstruction.min_listed_payloads), 1, 1000,
                         "in a mission of at least this many payloads, a tree needs clusters from "

@@ -756,6 +756,12 @@ TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
   const double estimate_m = measured ? result->traits.dbh_m : 2.0 * tree.mean_radius_m;
   // Written so that a NaN estimate (a cluster radius that was not a number) is not listed.
   if (!(estimate_m >= config.min_listed_dbh_m)) return TreeListing::kBelowCaliper;
+  // Near the caliper limit a measured DBH must be confirmed by the segmentation cylinders: a
+  // sapling's merged breast-height slice reads wider than each payload's cylinder of it.
+  if (measured && config.caliper_reads_cylinders && estimate_m < config.sapling_max_dbh_m &&
+      !(2.0 * tree.mean_radius_m >= config.min_listed_dbh_m)) {
+    return TreeListing::kCylindersBelowCaliper;
+  }
   // A smeared sapling passes the caliper but its stem ends at its top, a few metres up. Only a
   // reconstructed stem has a height to read: a tree without a stack (not yet reconstructed, or
   // its reconstruction failed) is listed on the caliper limit alone, at the mission's end too. A

@@ -55,15 +55,19 @@ inline constexpr int kMaxFinalStemMergeRounds = 4;
 /// Whether a tree goes into the tree list, and if not why.
 enum class TreeListing {
   kListed,
-  kBelowCaliper,    ///< DBH estimate below reconstruction.min_listed_dbh_m
-  kSapling,         ///< reconstructed, thinner than sapling_max_dbh_m, its stem stack ending
-                    ///< below sapling_max_stem_height_m
-  kTooFewPayloads,  ///< clusters from fewer than min_listed_payloads payloads
+  kBelowCaliper,           ///< DBH estimate below reconstruction.min_listed_dbh_m
+  kSapling,                ///< reconstructed, thinner than sapling_max_dbh_m, its stem stack ending
+                           ///< below sapling_max_stem_height_m
+  kTooFewPayloads,         ///< clusters from fewer than min_listed_payloads payloads
+  kCylindersBelowCaliper,  ///< DBH estimate below sapling_max_dbh_m, its segmentation
+                           ///< cylinders below min_listed_dbh_m (caliper_reads_cylinders)
 };
 
 /// The tree list's rules. The caliper limit: the tree's DBH estimate (the reconstructed DBH when
 /// `result` has one, else twice its mean segmentation radius) must reach
-/// reconstruction.min_listed_dbh_m. The sapling rule, only for a reconstructed tree (one with a
+/// reconstruction.min_listed_dbh_m; with reconstruction.caliper_reads_cylinders, a tree whose
+/// estimate is below reconstruction.sapling_max_dbh_m must also reach it with twice its mean
+/// segmentation radius. The sapling rule, only for a reconstructed tree (one with a
 /// stem stack): a DBH estimate below reconstruction.sapling_max_dbh_m with a stack that ends
 /// below reconstruction.sapling_max_stem_height_m is a sapling. The payload rule: in a mission
 /// of `mission_payloads` >= reconstruction.min_listed_payloads payloads, the tree's clusters must

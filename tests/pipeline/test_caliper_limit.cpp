@@ -1,6 +1,6 @@
 // The tree list's rules (tree_listing): the caliper limit, where the measured DBH decides and the
-// segmentation radius only stands in for a tree without one; and the sapling rule, a thin measured
-// stem whose stack ends low.
+// segmentation radius stands in for a tree without one and, near the limit, must confirm it; and
+// the sapling rule, a thin measured stem whose stack ends low.
 #include <gtest/gtest.h>
 
 #include <limits>
@@ -30,6 +30,48 @@ TEST(CaliperLimit, TheReconstructedDbhDecidesOverTheSegmentationRadius) {
   TreeRecord small_cylinder;
   small_cylinder.mean_radius_m = 0.03;
   EXPECT_TRUE(listed_in_tree_list(small_cylinder, &thick, config, 1));
+}
+
+TEST(CaliperLimit, NearTheLimitTheSegmentationCylindersMustReachItToo) {
+  ReconstructionConfig config;
+  ASSERT_TRUE(config.caliper_reads_cylinders);
+  config.min_listed_dbh_m = 0.08;
+  config.sapling_max_dbh_m = 0.20;
+  // A sapling: 9 cm in the merged breast-height slice, 7 cm in its payloads' cylinders.
+  TreeRecord sapling;
+  sapling.mean_radius_m = 0.035;
+  const TreeResult smeared = reconstructed_with_dbh(0.09);
+  EXPECT_EQ(tree_listing(sapling, &smeared, config, 1), TreeListing::kCylindersBelowCaliper);
+  // A pole at the limit reads the same in both: listed. Exactly at the limit passes.
+  TreeRecord pole;
+  pole.mean_radius_m = 0.045;
+  EXPECT_EQ(tree_listing(pole, &smeared, config, 1), TreeListing::kListed);
+  pole.mean_radius_m = 0.04;
+  EXPECT_EQ(tree_listing(pole, &smeared, config, 1), TreeListing::kListed);
+  // From sapling_max_dbh_m up the measured DBH decides alone (a thick stem's cylinder may miss).
+  const TreeResult thick = reconstructed_with_dbh(0.20);
+  EXPECT_EQ(tree_listing(sapling, &thick, config, 1), TreeListing::kListed);
+  const TreeResult below = reconstructed_with_dbh(0.1999);
+  EXPECT_EQ(tree_listing(sapling, &below, config, 1), TreeListing::kCylindersBelowCaliper);
+  // Below the caliper the caliper is the reason; without a measured DBH the cylinders are the
+  // estimate already (the caliper limit reads them).
+  const TreeResult thin = reconstructed_with_dbh(0.05);
+  EXPECT_EQ(tree_listing(sapling, &thin, config, 1), TreeListing::kBelowCaliper);
+  EXPECT_EQ(tree_listing(sapling, nullptr, config, 1), TreeListing::kBelowCaliper);
+  TreeResult no_dbh;
+  no_dbh.reconstructed = true;
+  no_dbh.traits.stem_height_m = 8.0;
+  EXPECT_EQ(tree_listing(pole, &no_dbh, config, 1), TreeListing::kListed);
+  // A NaN cylinder radius does not confirm anything.
+  TreeRecord nan_radius;
+  nan_radius.mean_radius_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(tree_listing(nan_radius, &smeared, config, 1), TreeListing::kCylindersBelowCaliper);
+  // Off: the reconstructed DBH alone decides, as before the rule; sapling_max_dbh_m = 0 too.
+  config.caliper_reads_cylinders = false;
+  EXPECT_EQ(tree_listing(sapling, &smeared, config, 1), TreeListing::kListed);
+  config.caliper_reads_cylinders = true;
+  config.sapling_max_dbh_m = 0.0;
+  EXPECT_EQ(tree_listing(sapling, &smeared, config, 1), TreeListing::kListed);
 }
 
 TEST(CaliperLimit, WithoutAMeasuredDbhTheSegmentationRadiusStandsIn) {
