@@ -154,12 +154,13 @@ struct ReconstructionConfig {
   double sapling_max_dbh_m = 0.20;
   /// Not in the paper: a tree whose DBH estimate is below sapling_max_dbh_m is listed only when
   /// its clusters' segmentation cylinders (twice their mean radius) reach min_listed_dbh_m too.
-  /// On the simulated plots every sapling (1 to 5 cm) listed without this rule read 6.4 to 7.6 cm
-  /// in its segmentation cylinders but 8 to 10 cm in its reconstruction (probably the merged
-  /// breast-height slice of several payloads' clusters, whose circle centres a 2 cm stem does
-  /// not pin down), while no true tree's cylinders read below 8.4 cm (docs/RESULTS_LOG.md, "Both
-  /// estimates must reach the caliper limit"). A thicker estimate is listed on its own: a thick
-  /// stem's cylinder may miss. false: the reconstructed DBH alone decides.
+  /// On the simulated plots 10 of the 17 false detections without this rule were saplings (1 to
+  /// 5 cm) reading 6.4 to 7.6 cm in their segmentation cylinders but 8 to 10 cm in their
+  /// reconstruction (probably the merged breast-height slice of several payloads' clusters,
+  /// whose circle centres a 2 cm stem does not pin down), while no true tree's cylinders read
+  /// below 8.4 cm (docs/RESULTS_LOG.md, "Both estimates must reach the caliper limit"). A
+  /// thicker estimate is listed on its own: a thick stem's cylinder may miss. false: the
+  /// reconstructed DBH alone decides.
   bool caliper_reads_cylinders = true;
   /// Not in the paper: in a mission of at least this many payloads, a tree needs clusters from
   /// this many of them to be listed (it is counted, not listed, until then). A payload covers
