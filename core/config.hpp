@@ -160,7 +160,7 @@ struct ReconstructionConfig {
   /// whose circle centres a 2 cm stem does not pin down), while no true tree's cylinders read
   /// below 8.4 cm (docs/RESULTS_LOG.md, "Both estimates must reach the caliper limit"). A
   /// thicker estimate is listed on its own: a thick stem's cylinder may miss. false: the
-  /// reconstructed DBH alone decides.
+  /// reconstructed DBH alone decides (so does sapling_max_dbh_m = 0).
   bool caliper_reads_cylinders = true;
   /// Not in the paper: in a mission of at least this many payloads, a tree needs clusters from
   /// this many of them to be listed (it is counted, not listed, until then). A payload covers

@@ -748,10 +748,11 @@ Status Mission::resume(const store::StoreContents& contents, StampNs resume_afte
 
 TreeListing tree_listing(const TreeRecord& tree, const TreeResult* result,
                          const ReconstructionConfig& config, std::uint32_t mission_payloads) {
-  // The caliper reads the measured DBH. The segmentation radius (one payload's two-circle
-  // cylinder, at least segmentation.min_radius_m) is the estimate only of a tree without one: a
-  // sapling's few centimetres read as a 10 to 15 cm cylinder there, so it must not overrule the
-  // stem's own breast-height circle.
+  // The caliper reads the measured DBH. The segmentation radius (the mean of the clusters'
+  // two-circle cylinders, each at least segmentation.min_radius_m) is the estimate of a tree
+  // without one; near the limit (below sapling_max_dbh_m) it must confirm a measured DBH too
+  // (caliper_reads_cylinders): a sapling's merged breast-height slice reads wider than its
+  // cylinders. A thicker measured stem is listed on its own.
   const bool measured = result != nullptr && result->reconstructed && result->traits.has_dbh;
   const double estimate_m = measured ? result->traits.dbh_m : 2.0 * tree.mean_radius_m;
   // Written so that a NaN estimate (a cluster radius that was not a number) is not listed.

@@ -66,6 +66,16 @@ TEST(CaliperLimit, NearTheLimitTheSegmentationCylindersMustReachItToo) {
   TreeRecord nan_radius;
   nan_radius.mean_radius_m = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(tree_listing(nan_radius, &smeared, config, 1), TreeListing::kCylindersBelowCaliper);
+  // The rule comes before the sapling and payload rules: a short smeared sapling seen by one
+  // payload of many is counted here.
+  config.sapling_max_stem_height_m = 5.0;
+  const TreeResult short_smeared = reconstructed_with_dbh(0.09, 3.3);
+  sapling.payload_count = 1;
+  EXPECT_EQ(tree_listing(sapling, &short_smeared, config, 19), TreeListing::kCylindersBelowCaliper);
+  pole.payload_count = 1;
+  EXPECT_EQ(tree_listing(pole, &short_smeared, config, 19), TreeListing::kSapling);
+  config.sapling_max_stem_height_m = 0.0;
+  EXPECT_EQ(tree_listing(pole, &short_smeared, config, 19), TreeListing::kTooFewPayloads);
   // Off: the reconstructed DBH alone decides, as before the rule; sapling_max_dbh_m = 0 too.
   config.caliper_reads_cylinders = false;
   EXPECT_EQ(tree_listing(sapling, &smeared, config, 1), TreeListing::kListed);
