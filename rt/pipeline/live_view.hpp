@@ -4,7 +4,8 @@
 // in, so the same state always gives the same text. docs/RUNTIME.md ("Live view") lists the fields.
 //
 // Trees are the tree list's (export_tree in marteloscope_adapter.hpp: alive, and listed by
-// tree_listing(): above the caliper limit, not a sapling), map frame, each in one of three states:
+// tree_listing(), rt/pipeline/mission.hpp, whose rules it does not repeat), map frame, each in
+// one of three states:
 //   reconstructed  has a reconstruction; `dbh_m` (null when the stem had no fit at 1.3 m)
 //   waiting        the coverage criteria (reconstruction.coverage_angle_rad and
 //                  coverage_distance_m) are not met yet; `missing_angle_deg`/`missing_distance_m`

@@ -42,8 +42,8 @@ exports::Marteloscope build_marteloscope(const MissionState& state, const SylvaC
 /// One tree as the tree list has it (position, DBH and traits, stem curve, coverage), without its
 /// points and crown geometry: what build_marteloscope starts each tree from, and what the live view
 /// shows (rt/pipeline/live_view.hpp). nullopt for a dead tree or one tree_listing() does not list
-/// (its caliper limit and sapling rule). `coverage`, when given, is the tree's current coverage
-/// (not computed again).
+/// (its rules are in rt/pipeline/mission.hpp). `coverage`, when given, is the tree's current
+/// coverage (not computed again).
 std::optional<exports::ExportTree> export_tree(const MissionState& state, const TreeRecord& tree,
                                                const SylvaConfig& config,
                                                const Coverage* coverage = nullptr);
