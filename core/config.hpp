@@ -241,9 +241,11 @@ struct TreeManagerConfig {
   std::uint32_t max_cluster_points = 40'000'000;
   double realign_min_shift_m = 0.005;  ///< re-pose clusters only when a keyframe moved this much
   /// Not in the paper: a reconstructed tree whose clusters all moved alike, within this much of
-  /// each other (axis points and points 10 m above them), keeps its result, moved (a rigid follow,
-  /// daemon only; see TreeManager::realign). The move applied is the centre of the shifts' box, so
-  /// each follow may leave up to half this of error; after four in a row the tree is rebuilt.
+  /// each other, keeps its result, moved (a rigid follow, daemon only; see TreeManager::realign).
+  /// Compared are the shifts of the axis points and of points 10 m above them along the map's
+  /// vertical; with reconstruction.align_clusters_on_axis only what the alignment leaves (the
+  /// vertical shifts, and the upper points' shifts relative to their axis points). Each follow
+  /// may leave up to half this of error; after four in a row the tree is rebuilt.
   double rigid_follow_tolerance_m = 0.02;
 };
 

@@ -28,6 +28,16 @@ double distance_xy(const Point3d& a, const Point3d& b) {
   return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
 }
 
+/// `p` (sensor frame) plus `lever_m` along the map's vertical, in the sensor frame of
+/// `map_from_sensor`.
+Point3f above_along_map_vertical(const Eigen::Isometry3d& map_from_sensor, const Point3f& p,
+                                 float lever_m) {
+  const Eigen::Vector3d up = map_from_sensor.linear().transpose() * Eigen::Vector3d::UnitZ();
+  return {static_cast<float>(p.x_m + lever_m * up.x()),
+          static_cast<float>(p.y_m + lever_m * up.y()),
+          static_cast<float>(p.z_m + lever_m * up.z())};
+}
+
 }  // namespace
 
 Status TreeManager::configure(const TreeManagerConfig& config,
@@ -48,6 +58,7 @@ Status TreeManager::configure(const TreeManagerConfig& config,
   tree_touched_.allocate(capacity.max_trees);
   shift_low_.allocate(capacity.max_trees);
   shift_high_.allocate(capacity.max_trees);
+  shift_sum_.allocate(capacity.max_trees);
   rigid_moves_.allocate(capacity.max_trees);
   stats_ = {};
   return {};
@@ -203,8 +214,11 @@ Result<std::uint32_t> TreeManager::add_cluster(const ClusterInput& cluster,
                                  quantise(p.y_m, stored.anchor_sensor.y_m),
                                  quantise(p.z_m, stored.anchor_sensor.z_m)});
   }
-  stored.axis_map = transform(to_isometry(*pose), stored.axis_point_sensor);
-  stored.tilt_map = transform(to_isometry(*pose), tilt_reference(stored.axis_point_sensor));
+  const Eigen::Isometry3d map_from_sensor = to_isometry(*pose);
+  stored.tilt_point_sensor =
+      above_along_map_vertical(map_from_sensor, stored.axis_point_sensor, kTiltLever);
+  stored.axis_map = transform(map_from_sensor, stored.axis_point_sensor);
+  stored.tilt_map = transform(map_from_sensor, stored.tilt_point_sensor);
   const auto index = static_cast<std::uint32_t>(clusters_.size());
   (void)clusters_.try_push_back(stored);
 
@@ -245,6 +259,10 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
   (void)shift_high_.try_resize(tree_count);
   std::fill(shift_low_.begin(), shift_low_.end(), Point3d{kInf, kInf, kInf});
   std::fill(shift_high_.begin(), shift_high_.end(), Point3d{-kInf, -kInf, -kInf});
+  shift_sum_.clear();
+  (void)shift_sum_.try_resize(tree_count);
+  std::fill(shift_sum_.begin(), shift_sum_.end(), Point3d{});
+  const bool aligned = reconstruction_.align_clusters_on_axis;
   rigid_moves_.clear();
   const auto widen = [&](std::uint32_t tree, const Point3d& d) {
     Point3d& lo = shift_low_[tree];
@@ -264,16 +282,27 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
     }
     const Eigen::Isometry3d iso = to_isometry(*pose);
     const Point3d now = transform(iso, c.axis_point_sensor);
-    const Point3d tilt = transform(iso, tilt_reference(c.axis_point_sensor));
+    const Point3d tilt = transform(iso, c.tilt_point_sensor);
     const Point3d d{now.x_m - c.axis_map.x_m, now.y_m - c.axis_map.y_m, now.z_m - c.axis_map.z_m};
     const double shift = std::hypot(d.x_m, d.y_m, d.z_m);
     if (c.tree_id < tree_count) {
       if (shift >= config_.realign_min_shift_m) moved[c.tree_id] = kShifted;
       // The axis point's shift and that of a point kTiltLever above it: a rotation (a tilt of the
-      // correction) widens the box by the lever times the angle.
-      widen(c.tree_id, d);
-      widen(c.tree_id,
-            {tilt.x_m - c.tilt_map.x_m, tilt.y_m - c.tilt_map.y_m, tilt.z_m - c.tilt_map.z_m});
+      // correction) widens the box by the lever times the angle. When reconstruction aligns each
+      // cluster on its tree's axis point, a cluster's own horizontal shift never reaches the
+      // stem (the alignment takes it out), so the box holds what remains: the vertical shift,
+      // and the tilt point's shift relative to the axis point's.
+      const Point3d dt{tilt.x_m - c.tilt_map.x_m, tilt.y_m - c.tilt_map.y_m,
+                       tilt.z_m - c.tilt_map.z_m};
+      if (aligned) {
+        widen(c.tree_id, {0.0, 0.0, d.z_m});
+        widen(c.tree_id, {dt.x_m - d.x_m, dt.y_m - d.y_m, dt.z_m});
+        Point3d& sum = shift_sum_[c.tree_id];
+        sum = {sum.x_m + d.x_m, sum.y_m + d.y_m, sum.z_m + d.z_m};
+      } else {
+        widen(c.tree_id, d);
+        widen(c.tree_id, dt);
+      }
     }
     c.axis_map = now;
     c.tilt_map = tilt;
@@ -329,8 +358,14 @@ std::uint32_t TreeManager::realign(const PoseGraphView& poses, bool follow_rigid
       const Point3d& hi = shift_high_[t];
       if (std::hypot(hi.x_m - lo.x_m, hi.y_m - lo.y_m, hi.z_m - lo.z_m) <
           config_.rigid_follow_tolerance_m) {
-        (void)rigid_moves_.try_push_back(
-            {t, {0.5 * (lo.x_m + hi.x_m), 0.5 * (lo.y_m + hi.y_m), 0.5 * (lo.z_m + hi.z_m)}});
+        // Aligned: the stem follows its axis point, the mean of its clusters' (whose set is
+        // unchanged: not regrouped), and the terrain height the middle of the vertical shifts.
+        const double n = static_cast<double>(std::max<std::uint32_t>(trees_[t].cluster_count, 1));
+        const Point3d shift =
+            aligned ? Point3d{shift_sum_[t].x_m / n, shift_sum_[t].y_m / n, 0.5 * (lo.z_m + hi.z_m)}
+                    : Point3d{0.5 * (lo.x_m + hi.x_m), 0.5 * (lo.y_m + hi.y_m),
+                              0.5 * (lo.z_m + hi.z_m)};
+        (void)rigid_moves_.try_push_back({t, shift});
         ++trees_[t].follows_since_reconstruction;
         continue;
       }

@@ -107,11 +107,16 @@ class TreeManager {
   /// merge_distance_m whose mean radii agree as association requires). Returns the number of
   /// trees whose clusters changed (they need reconstruction again).
   /// follow_rigid_moves: a reconstructed tree that kept its clusters and whose clusters all moved
-  /// by one translation (the shifts of their axis points and of points 10 m above them within
-  /// rigid_follow_tolerance_m of each other; every cluster re-posed) stays reconstructed, at most
-  /// kMaxRigidFollows times in a row; its translation is listed in rigid_moves() for the owner of
-  /// its result to apply. A loop closure moves most trees that way (docs/RUNTIME.md "Realigned
-  /// trees"); only the relative motion of a tree's clusters changes its stem.
+  /// by one translation (the shifts of their axis points and of points 10 m above them along the
+  /// map's vertical within rigid_follow_tolerance_m of each other; every cluster re-posed) stays
+  /// reconstructed, at most kMaxRigidFollows times in a row; its translation is listed in
+  /// rigid_moves() for the owner of its result to apply. With
+  /// reconstruction.align_clusters_on_axis the stem never sees a cluster's own horizontal shift
+  /// (each cluster is moved onto the tree's axis point), so only the vertical shifts and the
+  /// upper points' shifts relative to their axis points must agree, and the translation is the
+  /// tree position's (the mean of the clusters' shifts; vertically the middle of theirs). A loop
+  /// closure moves most trees that way (docs/RUNTIME.md "Realigned trees"); only the relative
+  /// motion of a tree's clusters changes its stem.
   std::uint32_t realign(const PoseGraphView& poses, bool follow_rigid_moves = false);
   struct RigidMove {
     std::uint32_t tree_id = 0;
@@ -145,7 +150,7 @@ class TreeManager {
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
     return sylva::buffer_bytes_of(trees_, clusters_, points_, payloads_, path_samples_,
                                   bearing_scratch_, tree_touched_, shift_low_, shift_high_,
-                                  rigid_moves_);
+                                  shift_sum_, rigid_moves_);
   }
   /// Cluster points stored so far, and the pool's capacity (tree_manager.max_cluster_points).
   [[nodiscard]] std::size_t stored_points() const noexcept { return points_.size(); }
@@ -199,8 +204,12 @@ class TreeManager {
     Point3f anchor_sensor{};
     Point3f axis_point_sensor{};
     float radius_m = 0.0f;
+    /// The point kTiltLever above the axis point along the map's vertical under the pose the
+    /// cluster was added with (not the sensor's z: a mount pitched 20 deg would turn every yaw
+    /// correction into an apparent tilt of the stem).
+    Point3f tilt_point_sensor{};
     Point3d axis_map{};  ///< axis point in the map frame under the last pose graph
-    Point3d tilt_map{};  ///< the point kTiltLever above it (sensor z), likewise
+    Point3d tilt_map{};  ///< tilt_point_sensor in the map frame, likewise
   };
   struct QuantisedPoint {
     std::int16_t x = 0, y = 0, z = 0;
@@ -237,12 +246,10 @@ class TreeManager {
   FixedVector<double> bearing_scratch_;
   FixedVector<std::uint8_t> tree_touched_;
   FixedVector<Point3d> shift_low_, shift_high_;  // per tree, realign()'s cluster shifts' box
+  FixedVector<Point3d> shift_sum_;  // per tree, the sum of its clusters' axis-point shifts
   FixedVector<RigidMove> rigid_moves_;
   static constexpr float kTiltLever = 10.0f;  // m: a 5 mm tolerance is a 0.03 deg tilt
   static constexpr std::uint8_t kMaxRigidFollows = 4;
-  static Point3f tilt_reference(const Point3f& axis_point_sensor) {
-    return {axis_point_sensor.x_m, axis_point_sensor.y_m, axis_point_sensor.z_m + kTiltLever};
-  }
   TreeManagerStats stats_{};
 };
 

@@ -174,6 +174,10 @@ TEST_F(TreeManagerTest, LoopClosureRealignsAndMergesDuplicates) {
 }
 
 TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed) {
+  // Reconstruction without the alignment on the axis: every shift of a cluster reaches the stem.
+  ReconstructionConfig unaligned;
+  unaligned.align_clusters_on_axis = false;
+  ASSERT_TRUE(manager.configure(TreeManagerConfig{}, unaligned, 20.0, small_capacity()));
   // Two payloads see the three trees; all are reconstructed under version 1.
   const Pose p1 = at(0, 0), p2 = at(2, 1, 0.3);
   PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, p2}});
@@ -248,6 +252,106 @@ TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed
     }
   }
   EXPECT_EQ(followed, 12u);
+}
+
+TEST_F(TreeManagerTest, AlignedOnTheAxisOnlyVerticalShiftsAndTiltsOfClustersReachTheStem) {
+  // Reconstruction aligns each cluster on its tree's axis point (the default): a cluster's own
+  // horizontal shift is taken out before the slices are cut, so clusters that moved apart
+  // horizontally still give the same stem, moved by the mean of their shifts.
+  ASSERT_TRUE(ReconstructionConfig{}.align_clusters_on_axis);
+  const Pose p1 = at(0, 0), p2 = at(2, 1, 0.3);
+  PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, p2}});
+  see_the_trees_from(p1, p2, poses);
+  ASSERT_EQ(manager.alive_tree_count(), 3u);
+  for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 1);
+  const auto moved = [](const Pose& p, double dx, double dy, double dz) {
+    Pose q = p;
+    q.translation_m.x_m += dx;
+    q.translation_m.y_m += dy;
+    q.translation_m.z_m += dz;
+    return q;
+  };
+  const auto mark_all = [&](std::uint64_t version) {
+    for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, version);
+  };
+
+  // Version 2 moves the payloads 5 cm apart horizontally (beyond the 2 cm tolerance, which the
+  // unaligned test reconstructs): followed, by the mean of the two shifts.
+  ASSERT_LT(TreeManagerConfig{}.rigid_follow_tolerance_m, 0.05);
+  PoseGraphView apart(
+      2, {{1 * kS, moved(p1, 0.30, -0.10, 0.0)}, {2 * kS, moved(p2, 0.35, -0.06, 0.0)}});
+  std::uint32_t changed = 0;
+  const std::uint64_t allocations =
+      alloc_guard::count_allocations([&] { changed = manager.realign(apart, true); });
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(changed, 0u);
+  ASSERT_EQ(manager.rigid_moves().size(), 3u);
+  for (const TreeManager::RigidMove& m : manager.rigid_moves()) {
+    EXPECT_TRUE(manager.tree(m.tree_id)->reconstructed);
+    EXPECT_NEAR(m.shift_m.x_m, 0.325, 1e-6);
+    EXPECT_NEAR(m.shift_m.y_m, -0.08, 1e-6);
+    EXPECT_NEAR(m.shift_m.z_m, 0.0, 1e-6);
+  }
+
+  // Version 3 lifts the second payload 5 cm against the first: the slices of its clusters would
+  // be cut 5 cm apart, so every tree is reconstructed.
+  mark_all(2);
+  PoseGraphView lifted(
+      3, {{1 * kS, moved(p1, 0.30, -0.10, 0.0)}, {2 * kS, moved(p2, 0.35, -0.06, 0.05)}});
+  EXPECT_EQ(manager.realign(lifted, true), 3u);
+  EXPECT_TRUE(manager.rigid_moves().empty());
+  for (std::uint32_t t = 0; t < 3; ++t) EXPECT_FALSE(manager.tree(t)->reconstructed);
+
+  // Version 4 lifts both alike by 3 cm more: followed, the terrain height raised by 3 cm.
+  mark_all(3);
+  PoseGraphView both(
+      4, {{1 * kS, moved(p1, 0.30, -0.10, 0.03)}, {2 * kS, moved(p2, 0.35, -0.06, 0.08)}});
+  EXPECT_EQ(manager.realign(both, true), 0u);
+  ASSERT_EQ(manager.rigid_moves().size(), 3u);
+  for (const TreeManager::RigidMove& m : manager.rigid_moves()) {
+    EXPECT_NEAR(m.shift_m.x_m, 0.0, 1e-6);
+    EXPECT_NEAR(m.shift_m.z_m, 0.03, 1e-6);
+  }
+
+  // A tilt of one payload by 0.5 deg (a roll about the map origin): the stem its clusters give
+  // leans 9 cm more at 10 m than the other payload's, so every tree is reconstructed.
+  mark_all(4);
+  const Eigen::Isometry3d roll(
+      Eigen::AngleAxisd(0.5 * std::numbers::pi / 180.0, Eigen::Vector3d::UnitX()));
+  PoseGraphView tilted(5,
+                       {{1 * kS, moved(p1, 0.30, -0.10, 0.03)},
+                        {2 * kS, from_isometry(roll * to_isometry(moved(p2, 0.35, -0.06, 0.08)))}});
+  EXPECT_EQ(manager.realign(tilted, true), 3u);
+  EXPECT_TRUE(manager.rigid_moves().empty());
+}
+
+TEST_F(TreeManagerTest, AYawCorrectionOfAPitchedSensorIsNotATilt) {
+  // The scanner is pitched 20 deg nose down (the simulator's mount). A loop closure turns the
+  // second payload by 1 deg of yaw about its sensor: a vertical stem stays vertical, so with the
+  // clusters aligned on their axis points every tree keeps its result. A lever along the sensor's
+  // z (tilted 20 deg) would have swung 10 m * 0.017 * sin 20 deg = 6 cm sideways and called it a
+  // tilt.
+  const auto pitched = [](double x, double y, double yaw) {
+    const Eigen::Isometry3d level = to_isometry(at(x, y, yaw));
+    return from_isometry(level * Eigen::Isometry3d(Eigen::AngleAxisd(
+                                     20.0 * std::numbers::pi / 180.0, Eigen::Vector3d::UnitY())));
+  };
+  const Pose p1 = pitched(0, 0, 0.0), p2 = pitched(2, 1, 0.3);
+  PoseGraphView poses(1, {{1 * kS, p1}, {2 * kS, p2}});
+  see_the_trees_from(p1, p2, poses);
+  ASSERT_EQ(manager.alive_tree_count(), 3u);
+  for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 1);
+  const double one_deg = std::numbers::pi / 180.0;
+  PoseGraphView turned(2, {{1 * kS, p1}, {2 * kS, pitched(2, 1, 0.3 + one_deg)}});
+  EXPECT_EQ(manager.realign(turned, true), 0u);
+  EXPECT_EQ(manager.rigid_moves().size(), 3u);
+  // A 1 deg roll of the same payload does tilt its stems (17 cm at 10 m): reconstructed.
+  for (std::uint32_t t = 0; t < 3; ++t) manager.mark_reconstructed(t, 2);
+  const Eigen::Isometry3d roll(Eigen::AngleAxisd(one_deg, Eigen::Vector3d::UnitX()));
+  PoseGraphView rolled(
+      3, {{1 * kS, p1}, {2 * kS, from_isometry(to_isometry(pitched(2, 1, 0.3 + one_deg)) * roll)}});
+  EXPECT_EQ(manager.realign(rolled, true), 3u);
+  EXPECT_TRUE(manager.rigid_moves().empty());
 }
 
 TEST_F(TreeManagerTest, FittedStemsThatCoincideMergeUnlessOnePayloadSawBoth) {
