@@ -633,7 +633,7 @@ std::string bench_markdown(const RunOutcome& o, const Runtime& runtime, const Sy
   row("tree manager", r.tree_manager);
   row("terrain", r.terrain);
   row("reconstruction (after a payload)", r.reconstruction);
-  row("reconstruction (one tree, while idle)", r.idle_reconstruction);
+  row("reconstruction (one tree per lane, while idle)", r.idle_reconstruction);
   row("**payload latency**", r.payload_latency);
   m << "\nMission end -> last reconstruction: " << num(r.final_reconstruction_s) << " s. "
     << "Deadline misses: " << r.deadline_misses

@@ -540,7 +540,9 @@ void Mission::process_payload(StampNs stamp_ns, const Pose& map_from_sensor,
 std::uint32_t Mission::reconstruct_ready(bool all) {
   if (results_.size() < tree_manager_.trees().size()) results_.resize(tree_manager_.trees().size());
   const double budget_s = degradation_.reconstruction_budget_s;
-  if (budget_s <= 0.0 && lanes_.size() > 1) return reconstruct_ready_in_parallel(all);
+  if (lanes_.size() > 1) {
+    return reconstruct_ready_in_parallel(all, ready_trees_.capacity(), budget_s).done;
+  }
   std::uint32_t done = 0, attempted = 0;
   const auto start = std::chrono::steady_clock::now();
   for (const TreeRecord& t : tree_manager_.trees()) {
@@ -564,12 +566,31 @@ std::uint32_t Mission::reconstruct_ready(bool all) {
   return done;
 }
 
-std::uint32_t Mission::reconstruct_ready_in_parallel(bool all) {
+bool Mission::ParallelPass::should_stop(std::size_t task) noexcept {
+  if (task == 0 || !(budget_s > 0.0)) return false;  // the first tree always, as one lane does
+  if (stopped.load(std::memory_order_relaxed)) return true;
+  const bool yield =
+      yield_while_nonzero != nullptr && yield_while_nonzero->load(std::memory_order_relaxed) > 0;
+  const double elapsed_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!yield && elapsed_s < budget_s) return false;
+  // Relaxed: the flags are read by the lanes as hints and by the mission thread after run()
+  // returned (its synchronisation orders them).
+  if (yield) yielded.store(true, std::memory_order_relaxed);
+  stopped.store(true, std::memory_order_relaxed);
+  return true;
+}
+
+Mission::PassCount Mission::reconstruct_ready_in_parallel(bool all, std::size_t max_trees,
+                                                          double budget_s) {
   // The ready trees first (coverage uses the Tree Manager's scratch: this thread only), then
   // the trees over the lanes. Each tree's result depends only on its clusters, the poses and its
-  // fitter seed, so the results equal the sequential pass's.
+  // fitter seed, so the results equal the sequential pass's. With a reconstruction budget a lane
+  // takes no further tree once the budget is spent or a payload waits (the trees left stay
+  // unreconstructed for the next pass), as the sequential pass stops between trees.
   ready_trees_.clear();
   for (const TreeRecord& t : tree_manager_.trees()) {
+    if (ready_trees_.size() >= max_trees) break;
     if (!t.alive || t.reconstructed) continue;
     if (!all && !tree_manager_.needs_reconstruction(t.id, poses_)) continue;
     if (!ready_trees_.try_push_back(t.id)) break;  // capacity max_trees: cannot be full
@@ -577,33 +598,58 @@ std::uint32_t Mission::reconstruct_ready_in_parallel(bool all) {
         tree_manager_.coverage(t.id, poses_).angle_rad * 180.0 / std::numbers::pi;
     curves_.reserve_slot(t.id);
   }
+  if (ready_trees_.empty()) return {};
   ready_ok_.clear();
   (void)ready_ok_.try_resize(ready_trees_.size());
+  pass_.start = std::chrono::steady_clock::now();
+  pass_.budget_s = budget_s;
+  pass_.yield_while_nonzero = degradation_.yield_while_nonzero;
+  pass_.stopped.store(false, std::memory_order_relaxed);
+  pass_.yielded.store(false, std::memory_order_relaxed);
   const auto task = [](void* context, std::size_t i, std::size_t lane) {
     auto* self = static_cast<Mission*>(context);
-    self->ready_ok_[i] = self->reconstruct_on_lane(self->ready_trees_[i], self->lanes_[lane]);
+    if (self->pass_.should_stop(i)) {
+      self->ready_ok_[i] = kNotAttempted;
+      return;
+    }
+    self->ready_ok_[i] =
+        self->reconstruct_on_lane(self->ready_trees_[i], self->lanes_[lane]) ? kSucceeded : kFailed;
   };
   segmentation_pool_->run(ready_trees_.size(), task, this);
-  std::uint32_t done = 0;
+  PassCount count;
   for (std::size_t i = 0; i < ready_trees_.size(); ++i) {
-    if (finish_reconstruction(ready_trees_[i], ready_ok_[i] != 0)) ++done;
+    if (ready_ok_[i] == kNotAttempted) continue;
+    ++count.attempted;
+    if (finish_reconstruction(ready_trees_[i], ready_ok_[i] == kSucceeded)) ++count.done;
+  }
+  if (pass_.stopped.load(std::memory_order_relaxed)) {
+    ++counters_.reconstruction_budget_cuts;
+    if (pass_.yielded.load(std::memory_order_relaxed)) ++counters_.reconstruction_yields;
   }
   collect_left_out_clusters();
-  return done;
+  return count;
 }
 
-bool Mission::reconstruct_next() {
-  if (!reconstruction_backlog_ || degradation_.defer_reconstructions) return false;
+std::uint32_t Mission::reconstruct_next() {
+  if (!reconstruction_backlog_ || degradation_.defer_reconstructions) return 0;
   if (results_.size() < tree_manager_.trees().size()) results_.resize(tree_manager_.trees().size());
+  if (lanes_.size() > 1) {
+    // One ready tree per lane at once, without a budget: the next message waits for one
+    // reconstruction at most.
+    const PassCount count = reconstruct_ready_in_parallel(false, lanes_.size(), 0.0);
+    counters_.idle_reconstructions += count.attempted;
+    if (count.attempted == 0) reconstruction_backlog_ = false;
+    return count.attempted;
+  }
   for (const TreeRecord& t : tree_manager_.trees()) {
     if (!t.alive || t.reconstructed) continue;
     if (!tree_manager_.needs_reconstruction(t.id, poses_)) continue;
     ++counters_.idle_reconstructions;
     reconstruct_tree(t.id);
-    return true;
+    return 1;
   }
   reconstruction_backlog_ = false;
-  return false;
+  return 0;
 }
 
 bool Mission::reconstruct_tree(std::uint32_t tree_id) {

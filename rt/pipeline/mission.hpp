@@ -10,6 +10,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -235,12 +236,13 @@ class Mission {
   /// (else held, as add_scan would).
   void add_completed_payload(const CompletedPayload& payload);
   /// Idle-time work for a live mission (the runtime calls it while no message waits): reconstructs
-  /// the first tree that is ready (covered, and not reconstructed since it gained data or moved)
-  /// and returns true, or returns false when none is (or the degradation defers reconstructions).
+  /// the first trees that are ready (covered, and not reconstructed since it gained data or
+  /// moved), one per reconstruction lane at once, and returns how many it attempted; 0 when none
+  /// is ready (or the degradation defers reconstructions).
   /// Trees left by the reconstruction budget or marked by a realignment are then done between
   /// payloads instead of piling up for the next payload or for finish(). A tree that gains data
   /// or moves afterwards is reconstructed again, as without it.
-  bool reconstruct_next();
+  std::uint32_t reconstruct_next();
 
   /// Continues the mission a tree store holds (a daemon restarted after a crash), before any
   /// input: every stored payload's clusters and local terrain go back into the Tree Manager and
@@ -351,10 +353,29 @@ class Mission {
   bool finish_reconstruction(std::uint32_t tree_id, bool ok);
   /// The lanes' left-out clusters into the counters (and the warning, once per mission).
   void collect_left_out_clusters();
-  std::uint32_t reconstruct_ready_in_parallel(bool all);
+  /// Trees a parallel pass attempted, and those that succeeded.
+  struct PassCount {
+    std::uint32_t attempted = 0;
+    std::uint32_t done = 0;
+  };
+  /// The first max_trees ready trees (all trees with `all`) over the lanes, within budget_s
+  /// (0 = no limit) and yielding to a waiting payload when there is a budget.
+  PassCount reconstruct_ready_in_parallel(bool all, std::size_t max_trees, double budget_s);
+  /// A parallel pass's budget, read by every lane before it takes a tree.
+  struct ParallelPass {
+    std::chrono::steady_clock::time_point start{};
+    double budget_s = 0.0;  ///< 0 = no limit
+    const std::atomic<std::size_t>* yield_while_nonzero = nullptr;
+    std::atomic<bool> stopped{false};  ///< the budget is spent (or a payload waits)
+    std::atomic<bool> yielded{false};  ///< ... because a payload waits
+    /// Whether task `task` (not the first) must be left for a later pass; sticky once true.
+    bool should_stop(std::size_t task) noexcept;
+  };
+  static constexpr std::uint8_t kFailed = 0, kSucceeded = 1, kNotAttempted = 2;
   std::vector<ReconstructionLane> lanes_;
   FixedVector<std::uint32_t> ready_trees_;  // a parallel pass's trees
-  FixedVector<std::uint8_t> ready_ok_;
+  FixedVector<std::uint8_t> ready_ok_;      // per ready tree: kFailed, kSucceeded, kNotAttempted
+  ParallelPass pass_;
   FixedVector<FittedStem> fitted_stems_;  // merge_coinciding_stems()'s view of the results
   MissionDegradation degradation_{};
   // Poses: the SLAM keyframes of the latest update, extended by corrected odometry after them.

@@ -709,9 +709,9 @@ void Runtime::mission_main() {
   for (;;) {
     mission_heartbeat_.fetch_add(1, std::memory_order_relaxed);
     if (!rings.payloads.try_pop(e)) {
-      // Idle: one ready tree at a time (the budget's leftovers, realigned trees), so that the
-      // next message waits for one reconstruction at most. Not in lockstep, which must equal
-      // `sylva process` call for call.
+      // Idle: one ready tree per reconstruction lane at once (the budget's leftovers, realigned
+      // trees), so that the next message waits for one reconstruction at most. Not in lockstep,
+      // which must equal `sylva process` call for call.
       if (!options_.lockstep && payloads_queued_.load(std::memory_order_relaxed) == 0 &&
           reconstruct_when_idle()) {
         continue;

@@ -124,7 +124,8 @@ struct RunReport {
   rt::LatencySummary tree_manager;
   rt::LatencySummary terrain;
   rt::LatencySummary reconstruction;
-  rt::LatencySummary idle_reconstruction;  ///< one tree each, between messages (not in lockstep)
+  rt::LatencySummary
+      idle_reconstruction;  ///< one tree per lane at once, between messages (not in lockstep)
   rt::LatencySummary payload_latency;  ///< payload complete -> its clusters in the tree database
   /// Mission end (the accumulator took ingest's end marker) -> finish() done: the last partial
   /// payload, what was queued, and the final reconstructions.

@@ -118,7 +118,7 @@ TEST(MissionBudget, APayloadWaitingBehindThePassCutsItShort) {
   EXPECT_EQ(reconstructed_count(busy_queue), reconstructed_count(idle_queue));
 }
 
-TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
+TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreePerLaneAtATime) {
   const CoveredPayload scene;
   SylvaConfig config = config_for(scene);
 
@@ -142,12 +142,17 @@ TEST(MissionBudget, IdleTimeTakesUpWhatTheBudgetLeftOneTreeAtATime) {
   budgeted.set_degradation(deferred);
   EXPECT_FALSE(budgeted.reconstruct_next());
   budgeted.set_degradation(d);
-  std::uint32_t idle = 0;
-  while (budgeted.reconstruct_next()) {
-    ++idle;
-    EXPECT_EQ(reconstructed_count(budgeted), 1u + idle);  // one tree per call
+  const std::uint32_t lanes = config.runtime.scheduler.segmentation_threads;
+  ASSERT_GE(lanes, 2u);  // the lanes take a tree each
+  std::uint32_t idle = 0, calls = 0;
+  while (const std::uint32_t n = budgeted.reconstruct_next()) {
+    EXPECT_LE(n, lanes);  // one tree per lane and call
+    idle += n;
+    ++calls;
+    EXPECT_EQ(reconstructed_count(budgeted), 1u + idle);
     ASSERT_LE(idle, all);
   }
+  EXPECT_LT(calls, idle);  // two at once, not one by one
   EXPECT_EQ(idle, all - 1);
   EXPECT_EQ(budgeted.counters().idle_reconstructions, all - 1);
   // The same trees as without the budget, and nothing left for the end.
