@@ -820,4 +820,26 @@ Status McapReader::read_message_at(std::uint64_t offset, std::uint64_t index, Me
   return decoded;
 }
 
+Result<bool> McapReader::reread_next_message(std::uint64_t& offset, std::uint64_t index,
+                                             MessageView& out) {
+  if (!source_) return fail(ErrorCode::kInvalidArgument, "MCAP reader: no file is open");
+  RawRecord record;
+  std::string reason;
+  while (true) {
+    auto fetched = fetch(offset, record, reason);
+    if (!fetched) return std::move(fetched).error();
+    if (*fetched != Fetch::kRecord) return false;
+    offset += record.bytes.size();
+    const auto opcode = static_cast<Opcode>(record.opcode);
+    if (opcode == Opcode::kDataEnd || opcode == Opcode::kFooter) return false;
+    if (opcode != Opcode::kMessage) continue;
+    const std::uint64_t read_so_far = messages_read_;
+    Status decoded = decode_message(record, record.offset, out);
+    messages_read_ = read_so_far;  // a re-read is not a new message
+    if (!decoded) return std::move(decoded).error();
+    out.index = index;
+    return true;
+  }
+}
+
 }  // namespace sylva::mcap

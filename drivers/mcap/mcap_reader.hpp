@@ -185,6 +185,11 @@ class McapReader {
   /// so its channel is known) and reports it with `index`. For readers that reorder messages;
   /// the iteration of next_message() is not moved.
   Status read_message_at(std::uint64_t offset, std::uint64_t index, MessageView& out);
+  /// Re-reads the first unchunked Message record at or after `offset` (the start of a record met
+  /// before) and reports it with `index`; `offset` moves past it. Every other record is skipped
+  /// unread, as an earlier pass read it (so nothing allocates). False at the Data End, the Footer
+  /// or the end of the complete records; the iteration of next_message() is not moved.
+  Result<bool> reread_next_message(std::uint64_t& offset, std::uint64_t index, MessageView& out);
 
   /// Bytes the reader currently holds for file data (window + chunk buffer): the memory bound.
   [[nodiscard]] std::size_t buffered_bytes() const noexcept;

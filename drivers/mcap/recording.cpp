@@ -205,7 +205,10 @@ Status RecordingReader::start(ReadOrder order,
                               const std::function<Status(mcap::McapReader&)>& open_mcap) {
   mcap_ = std::make_unique<mcap::McapReader>();
   index_.clear();
+  index_.shrink_to_fit();
   next_entry_ = 0;
+  scanned_messages_ = 0;
+  reread_offset_ = 0;
   scan_error_.reset();
   bad_.clear();
   bad_count_ = 0;
@@ -216,7 +219,12 @@ Status RecordingReader::start(ReadOrder order,
   if (Status s = open_mcap(*mcap_); !s) return s;
   if (order == ReadOrder::kFile) return ok_status();
 
+  // The scan: the order, the end state, and where the messages start. A file already in
+  // log-time order (what the recorder and the simulator write) is then re-read from its first
+  // message record by record, holding nothing per message; only a file with messages out of
+  // order gets the index, from a second scan sized by the first.
   mcap::MessageView m;
+  std::uint64_t messages = 0;
   while (true) {
     auto got = mcap_->next_message(m);
     if (!got) {
@@ -226,20 +234,32 @@ Status RecordingReader::start(ReadOrder order,
     if (!*got) break;
     if (m.in_chunk) {  // chunked messages have no offset of their own: read in file order
       mcap_ = std::make_unique<mcap::McapReader>();
-      index_.clear();
       scan_error_.reset();
       out_of_order_ = 0;
       last_log_time_ns_ = 0;
       any_message_ = false;
       return open_mcap(*mcap_);
     }
+    if (messages == 0) reread_offset_ = m.file_offset;
+    ++messages;
     note_order(m);
+  }
+  scanned_messages_ = messages;
+  ordered_ = true;
+  if (out_of_order_ == 0) return ok_status();
+  // Out of order: the offsets of all messages, sorted by log time. The second scan reads what
+  // the first did (a scan error ends both at the same message).
+  auto indexer = std::make_unique<mcap::McapReader>();
+  if (Status s = open_mcap(*indexer); !s) return s;
+  index_.reserve(messages);
+  while (index_.size() < messages) {
+    auto got = indexer->next_message(m);
+    if (!got || !*got) break;
     index_.push_back(IndexEntry{m.log_time_ns, m.file_offset, m.index});
   }
   std::stable_sort(index_.begin(), index_.end(), [](const IndexEntry& a, const IndexEntry& b) {
     return a.log_time_ns < b.log_time_ns;
   });
-  ordered_ = true;
   return ok_status();
 }
 
@@ -260,13 +280,24 @@ Result<std::optional<RecordingMessage>> RecordingReader::next() {
   mcap::MessageView m;
   while (true) {
     if (ordered_) {
-      if (next_entry_ >= index_.size()) {
+      if (next_entry_ >= scanned_messages_) {
         if (scan_error_) return *scan_error_;
         return std::optional<RecordingMessage>{};
       }
-      const IndexEntry& entry = index_[next_entry_++];
-      if (Status s = mcap_->read_message_at(entry.offset, entry.index, m); !s) {
-        return std::move(s).error();
+      if (index_.empty()) {  // in order: the next message record after the last one
+        auto got = mcap_->reread_next_message(reread_offset_, next_entry_, m);
+        if (!got) return std::move(got).error();
+        if (!*got) {
+          return fail(ErrorCode::kIo, mcap_->source_name() + ": message " +
+                                          std::to_string(next_entry_) +
+                                          " is no longer where the scan at open found it");
+        }
+        ++next_entry_;
+      } else {
+        const IndexEntry& entry = index_[next_entry_++];
+        if (Status s = mcap_->read_message_at(entry.offset, entry.index, m); !s) {
+          return std::move(s).error();
+        }
       }
     } else {
       auto got = mcap_->next_message(m);

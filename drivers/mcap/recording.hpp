@@ -157,11 +157,14 @@ enum class ReadOrder : std::uint8_t {
 
 /// Reads a sylva recording message by message, in log-time order by default.
 ///
-/// kLogTime scans the file once at open() and keeps 24 bytes per message (log time, offset,
-/// index), then re-reads each message by offset through the reader's window; the scan also tells,
-/// before the first message, whether the recording is complete or truncated. A recording that
-/// uses chunks falls back to file order (ordered() is false). kFile streams with no per-message
-/// state. Either way next() allocates nothing per message once started.
+/// kLogTime scans the file once at open(); the scan also tells, before the first message,
+/// whether the recording is complete or truncated. A file already in log-time order (what
+/// RecordingWriter and the simulator write) is then re-read record by record from its first
+/// message, holding nothing per message; a file with messages out of order is scanned a second
+/// time for an index of 24 bytes per message (log time, offset, index), sorted, and each message
+/// is re-read by offset. Either way through the reader's window. A recording that uses chunks
+/// falls back to file order (ordered() is false). kFile streams with no per-message state.
+/// Either way next() allocates nothing per message once started.
 class RecordingReader {
  public:
   static constexpr std::size_t kMaxBadMessagesKept = 64;
@@ -195,6 +198,8 @@ class RecordingReader {
   [[nodiscard]] std::uint64_t out_of_order_count() const noexcept { return out_of_order_; }
   /// Whether messages come out in log-time order (kLogTime and no chunks).
   [[nodiscard]] bool ordered() const noexcept { return ordered_; }
+  /// Messages in the log-time index: 0 for a file that was already in order (or kFile).
+  [[nodiscard]] std::size_t indexed_messages() const noexcept { return index_.size(); }
   [[nodiscard]] mcap::McapReader& mcap() noexcept { return *mcap_; }
 
  private:
@@ -210,8 +215,10 @@ class RecordingReader {
 
   std::unique_ptr<mcap::McapReader> mcap_ = std::make_unique<mcap::McapReader>();
   bool ordered_ = false;
-  std::vector<IndexEntry> index_;
-  std::size_t next_entry_ = 0;
+  std::vector<IndexEntry> index_;  // out-of-order files only
+  std::size_t next_entry_ = 0;     // messages handed out so far (kLogTime)
+  std::uint64_t scanned_messages_ = 0;
+  std::uint64_t reread_offset_ = 0;  // in-order files: where the next message record starts
   std::optional<Error> scan_error_;
   std::vector<StampedPose> keyframes_;
   std::vector<BadMessage> bad_;

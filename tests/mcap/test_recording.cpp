@@ -122,6 +122,8 @@ TEST(Recording, TypedRoundTrip) {
   EXPECT_EQ(reader.end_state(), mcap::EndState::kComplete);
   EXPECT_EQ(reader.bad_message_count(), 0u);
   EXPECT_EQ(reader.out_of_order_count(), 0u);
+  EXPECT_TRUE(reader.ordered());
+  EXPECT_EQ(reader.indexed_messages(), 0u);  // already in order: nothing held per message
   EXPECT_EQ(reader.sensor_model(), "hesai_xt32");
 }
 
@@ -217,6 +219,8 @@ TEST(Recording, LogTimeOrderMergesLaggingOdometry) {
     ASSERT_EQ(stamps.size(), 97u);
     EXPECT_EQ(std::is_sorted(stamps.begin(), stamps.end()), order == ReadOrder::kLogTime);
     EXPECT_EQ(reader.out_of_order_count(), 47u);
+    // Out of order: every message is indexed for the log-time order (none for file order).
+    EXPECT_EQ(reader.indexed_messages(), order == ReadOrder::kLogTime ? 97u : 0u);
   }
 }
 
@@ -324,8 +328,10 @@ TEST(Recording, HundredThousandMessagesStreamInBoundedMemory) {
   EXPECT_EQ(packets, static_cast<std::uint64_t>(kPackets));
   EXPECT_EQ(odometry, static_cast<std::uint64_t>(kPackets / 10));
   EXPECT_EQ(reader.end_state(), mcap::EndState::kComplete);
-  // The memory behaviour: the reader holds one 64 KiB window, never the 100+ MB file.
+  // The memory behaviour: the reader holds one 64 KiB window, never the 100+ MB file, and no
+  // per-message index (the file is in log-time order).
   EXPECT_EQ(max_buffered, options.window_bytes);
+  EXPECT_EQ(reader.indexed_messages(), 0u);
   EXPECT_EQ(read_allocations, 0u);
 }
 
