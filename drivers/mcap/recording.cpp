@@ -254,8 +254,21 @@ Status RecordingReader::start(ReadOrder order,
   index_.reserve(messages);
   while (index_.size() < messages) {
     auto got = indexer->next_message(m);
-    if (!got || !*got) break;
+    if (!got) {
+      scan_error_ = std::move(got).error();
+      break;
+    }
+    if (!*got) break;
     index_.push_back(IndexEntry{m.log_time_ns, m.file_offset, m.index});
+  }
+  if (index_.size() < messages) {
+    // The file changed between the scans: hand out what the second found, then say so.
+    scanned_messages_ = index_.size();
+    if (!scan_error_) {
+      scan_error_ = Error{ErrorCode::kIo, mcap_->source_name() + ": the second scan found " +
+                                              std::to_string(index_.size()) + " of the " +
+                                              std::to_string(messages) + " messages of the first"};
+    }
   }
   std::stable_sort(index_.begin(), index_.end(), [](const IndexEntry& a, const IndexEntry& b) {
     return a.log_time_ns < b.log_time_ns;
