@@ -79,6 +79,22 @@ class TreeManagerTest : public ::testing::Test {
     const auto pts = stem_points(x, y, 0.2, sensor);
     ASSERT_TRUE(manager.add_cluster(cluster_of(stamp, pts, x, y, sensor), poses));
   }
+  /// realign(poses, follow_rigid_moves = true) allocates nothing, marks no tree, and follows all
+  /// three trees, each kept reconstructed and moved by (dx, dy, dz).
+  void expect_all_followed(const PoseGraphView& poses, double dx, double dy, double dz) {
+    std::uint32_t changed = 0;
+    const std::uint64_t allocations =
+        alloc_guard::count_allocations([&] { changed = manager.realign(poses, true); });
+    EXPECT_EQ(allocations, 0u);
+    EXPECT_EQ(changed, 0u);
+    ASSERT_EQ(manager.rigid_moves().size(), 3u);
+    for (const TreeManager::RigidMove& m : manager.rigid_moves()) {
+      EXPECT_TRUE(manager.tree(m.tree_id)->reconstructed);
+      EXPECT_NEAR(m.shift_m.x_m, dx, 1e-6);
+      EXPECT_NEAR(m.shift_m.y_m, dy, 1e-6);
+      EXPECT_NEAR(m.shift_m.z_m, dz, 1e-6);
+    }
+  }
   TreeManager manager;
   const double trees_xy[3][2] = {{5.0, 0.0}, {8.0, 3.0}, {6.0, -4.0}};
 };
@@ -193,26 +209,14 @@ TEST_F(TreeManagerTest, ATreeWhoseClustersMoveTogetherIsFollowedNotReconstructed
 
   // Version 2 moves both payloads by the same 0.3 m: every tree moves rigidly.
   PoseGraphView together(2, {{1 * kS, moved(p1, 0.3, -0.1)}, {2 * kS, moved(p2, 0.3, -0.1)}});
-  std::uint32_t changed = 0;
-  const std::uint64_t allocations =
-      alloc_guard::count_allocations([&] { changed = manager.realign(together, true); });
-  EXPECT_EQ(allocations, 0u);
-  EXPECT_EQ(changed, 0u);
-  ASSERT_EQ(manager.rigid_moves().size(), 3u);
-  for (const TreeManager::RigidMove& m : manager.rigid_moves()) {
-    EXPECT_TRUE(manager.tree(m.tree_id)->reconstructed);
-    EXPECT_NEAR(m.shift_m.x_m, 0.3, 1e-6);
-    EXPECT_NEAR(m.shift_m.y_m, -0.1, 1e-6);
-    EXPECT_NEAR(m.shift_m.z_m, 0.0, 1e-6);
-  }
+  ASSERT_NO_FATAL_FAILURE(expect_all_followed(together, 0.3, -0.1, 0.0));
 
   // Version 3 moves the second payload 5 cm relative to the first (beyond the 2 cm of
   // rigid_follow_tolerance_m): its clusters no longer agree with the first payload's, so every
   // tree needs its reconstruction again.
   ASSERT_LT(TreeManagerConfig{}.rigid_follow_tolerance_m, 0.05);
   PoseGraphView apart(3, {{1 * kS, moved(p1, 0.3, -0.1)}, {2 * kS, moved(p2, 0.35, -0.1)}});
-  changed = manager.realign(apart, true);
-  EXPECT_EQ(changed, 3u);
+  EXPECT_EQ(manager.realign(apart, true), 3u);
   EXPECT_TRUE(manager.rigid_moves().empty());
   for (std::uint32_t t = 0; t < 3; ++t) EXPECT_FALSE(manager.tree(t)->reconstructed);
 
@@ -280,18 +284,7 @@ TEST_F(TreeManagerTest, AlignedOnTheAxisOnlyVerticalShiftsAndTiltsOfClustersReac
   ASSERT_LT(TreeManagerConfig{}.rigid_follow_tolerance_m, 0.05);
   PoseGraphView apart(
       2, {{1 * kS, moved(p1, 0.30, -0.10, 0.0)}, {2 * kS, moved(p2, 0.35, -0.06, 0.0)}});
-  std::uint32_t changed = 0;
-  const std::uint64_t allocations =
-      alloc_guard::count_allocations([&] { changed = manager.realign(apart, true); });
-  EXPECT_EQ(allocations, 0u);
-  EXPECT_EQ(changed, 0u);
-  ASSERT_EQ(manager.rigid_moves().size(), 3u);
-  for (const TreeManager::RigidMove& m : manager.rigid_moves()) {
-    EXPECT_TRUE(manager.tree(m.tree_id)->reconstructed);
-    EXPECT_NEAR(m.shift_m.x_m, 0.325, 1e-6);
-    EXPECT_NEAR(m.shift_m.y_m, -0.08, 1e-6);
-    EXPECT_NEAR(m.shift_m.z_m, 0.0, 1e-6);
-  }
+  ASSERT_NO_FATAL_FAILURE(expect_all_followed(apart, 0.325, -0.08, 0.0));
 
   // Version 3 lifts the second payload 5 cm against the first: the slices of its clusters would
   // be cut 5 cm apart, so every tree is reconstructed.
@@ -306,12 +299,7 @@ TEST_F(TreeManagerTest, AlignedOnTheAxisOnlyVerticalShiftsAndTiltsOfClustersReac
   mark_all(3);
   PoseGraphView both(
       4, {{1 * kS, moved(p1, 0.30, -0.10, 0.03)}, {2 * kS, moved(p2, 0.35, -0.06, 0.08)}});
-  EXPECT_EQ(manager.realign(both, true), 0u);
-  ASSERT_EQ(manager.rigid_moves().size(), 3u);
-  for (const TreeManager::RigidMove& m : manager.rigid_moves()) {
-    EXPECT_NEAR(m.shift_m.x_m, 0.0, 1e-6);
-    EXPECT_NEAR(m.shift_m.z_m, 0.03, 1e-6);
-  }
+  ASSERT_NO_FATAL_FAILURE(expect_all_followed(both, 0.0, 0.0, 0.03));
 
   // A tilt of one payload by 0.5 deg (a roll about the map origin): the stem its clusters give
   // leans 9 cm more at 10 m than the other payload's, so every tree is reconstructed.
