@@ -95,21 +95,26 @@ TEST(RuntimeConcurrency, IngestReusesTheMostRecentlyFreedScanSlots) {
 
 TEST(RuntimeConcurrency, ASlowPayloadStageDoesNotHoldTheScans) {
   // The first payload takes 4 s longer on the mission thread (fault injection) while the 30 scans
-  // arrive within 0.75 s (4x real time). The accumulator thread keeps taking the scans off their
+  // arrive within 1.5 s (2x real time). The accumulator thread keeps taking the scans off their
   // 16 slots and queues the payloads instead: with accumulation and processing on one thread the
   // scans behind the slowed payload would fill the slots and be dropped. One long delay rather
   // than a short one per payload: the accumulator has 4 s to assemble the second payload, so the
   // queueing this test is about happens even under ASan on a loaded machine (a 1 s delay per
   // payload once let the accumulator fall behind the mission thread there: 1 slot at most).
+  // The accumulator itself must keep up with the scans, or the slots fill for that reason alone:
+  // under ASan (-O0) scan registration took 240-390 ms per scan on 2026-12-25 (2.9 ms in
+  // release), so this test places the scans by the odometry (registration off, 37 ms per scan
+  // under ASan) and feeds them at 2x, not 4x.
   SylvaConfig config = small_config();
   config.runtime.scheduler.fault_stage = FaultStage::kPayload;
   config.runtime.memory.scan_slots = 16;
   config.runtime.scheduler.fault_delay_ms = 4000.0;
   config.runtime.scheduler.fault_first_payload = 0;
   config.runtime.scheduler.fault_payload_count = 1;
-  config.runtime.scheduler.payload_queue_depth = 8;  // room for all the payloads of this test
+  config.runtime.scheduler.payload_queue_depth = 8;       // room for all the payloads of this test
+  config.method.payload.registration.max_iterations = 0;  // the accumulator's speed is not tested
   hal::SteadyClock clock;
-  test::SyntheticSource source(30, &clock, 4.0);
+  test::SyntheticSource source(30, &clock, 2.0);
   Runtime runtime;
   ASSERT_TRUE(runtime.configure(config, {}, source, source, clock));
   ASSERT_TRUE(runtime.start());
