@@ -813,8 +813,13 @@ Status McapReader::read_message_at(std::uint64_t offset, std::uint64_t index, Me
   if (*fetched != Fetch::kRecord || record.opcode != static_cast<std::uint8_t>(Opcode::kMessage)) {
     return error_at(offset, "no complete Message record here");
   }
+  return redecode_message(record, index, out);
+}
+
+Status McapReader::redecode_message(const RawRecord& record, std::uint64_t index,
+                                    MessageView& out) {
   const std::uint64_t read_so_far = messages_read_;
-  Status decoded = decode_message(record, offset, out);
+  Status decoded = decode_message(record, record.offset, out);
   messages_read_ = read_so_far;  // a re-read is not a new message
   out.index = index;
   return decoded;
@@ -833,11 +838,7 @@ Result<bool> McapReader::reread_next_message(std::uint64_t& offset, std::uint64_
     const auto opcode = static_cast<Opcode>(record.opcode);
     if (opcode == Opcode::kDataEnd || opcode == Opcode::kFooter) return false;
     if (opcode != Opcode::kMessage) continue;
-    const std::uint64_t read_so_far = messages_read_;
-    Status decoded = decode_message(record, record.offset, out);
-    messages_read_ = read_so_far;  // a re-read is not a new message
-    if (!decoded) return std::move(decoded).error();
-    out.index = index;
+    if (Status s = redecode_message(record, index, out); !s) return std::move(s).error();
     return true;
   }
 }

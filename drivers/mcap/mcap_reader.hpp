@@ -215,6 +215,8 @@ class McapReader {
   Result<bool> next_in_chunk(MessageView& out);
   Result<bool> scan_next(MessageView& out);
   Status decode_message(const RawRecord& record, std::uint64_t report_offset, MessageView& out);
+  /// decode_message() of a record met before: reported with `index`, not counted again.
+  Status redecode_message(const RawRecord& record, std::uint64_t index, MessageView& out);
   void mark_truncated(std::uint64_t offset, std::string reason);
   Error error_at(std::uint64_t offset, const std::string& what) const;
 
