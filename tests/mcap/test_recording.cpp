@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <optional>
 #include <random>
 
 #include "core/base/alloc_guard.hpp"
@@ -222,6 +224,43 @@ TEST(Recording, LogTimeOrderMergesLaggingOdometry) {
     // Out of order: every message is indexed for the log-time order (none for file order).
     EXPECT_EQ(reader.indexed_messages(), order == ReadOrder::kLogTime ? 97u : 0u);
   }
+}
+
+TEST(Recording, AFileCutAfterOpenEndsWithAnErrorAfterTheMessagesBeforeTheCut) {
+  // In log-time order already: the reader re-reads record by record from where the scan at
+  // open() found the first message. A file cut after that (a copy still being written over, a
+  // disk error) must end in an error naming the file ("... file shrank"), not in a quiet,
+  // shorter mission.
+  TempFile file("cut_after_open.mcap");
+  RecordingWriter writer;
+  ASSERT_TRUE(writer.open(file.path, RecordingWriterOptions{}));
+  std::vector<std::byte> packet(1080);
+  constexpr int kPackets = 200;
+  for (int i = 0; i < kPackets; ++i) {
+    ASSERT_TRUE(writer.write_lidar_packet(1'000'000'000 + StampNs{i} * 1'000'000, packet));
+  }
+  ASSERT_TRUE(writer.close());
+  mcap::ReaderOptions options;
+  options.window_bytes = 4096;  // little held: the cut part must be read again
+  RecordingReader reader;
+  ASSERT_TRUE(reader.open(file.path, options));
+  ASSERT_EQ(reader.indexed_messages(), 0u);
+  std::filesystem::resize_file(file.path, std::filesystem::file_size(file.path) / 2);
+  int packets = 0;
+  std::optional<Error> error;
+  while (true) {
+    auto next = reader.next();
+    if (!next) {
+      error = std::move(next).error();
+      break;
+    }
+    if (!next->has_value()) break;
+    ++packets;
+  }
+  ASSERT_TRUE(error) << "the cut file ended quietly after " << packets << " packets";
+  EXPECT_GT(packets, 0);
+  EXPECT_LT(packets, kPackets);
+  EXPECT_NE(error->describe().find("cut_after_open.mcap"), std::string::npos) << error->describe();
 }
 
 TEST(Recording, NegativeStampsAreRejected) {
