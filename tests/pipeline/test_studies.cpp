@@ -9,11 +9,13 @@
 #include <sstream>
 
 #include "rt/pipeline/studies.hpp"
+#include "tests/export/export_fixture.hpp"
 
 namespace sylva::study {
 namespace {
 
 namespace fs = std::filesystem;
+using exports::test::ScratchDir;
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path);
@@ -93,12 +95,12 @@ RunFn as_run(FakeRunner& fake) {
   return [&fake](const std::vector<std::string>& a, const std::string& l) { return fake(a, l); };
 }
 
-StudyOptions options_in(const std::string& name) {
+// The study writes into `dir`, removed after the test (kept if it failed).
+StudyOptions options_in(const ScratchDir& dir) {
   StudyOptions o;
   o.scenarios = {"conifer", "mixed"};
   o.seeds = {1, 2};
-  o.out_dir = (fs::temp_directory_path() / ("sylva_test_studies_" + name)).string();
-  fs::remove_all(o.out_dir);
+  o.out_dir = dir.path();
   // The fake runs are laid out in the truth's own frame, with a token terrain: the alignment and
   // the plot restriction of sylva eval are tested in tests/eval.
   o.evaluation.align_to_truth = false;
@@ -124,7 +126,8 @@ TEST(Studies, PoolEqualsTheStatisticsOfTheUnion) {
 
 TEST(Studies, GridSimulatesOnceAndReusesMatchingSimulations) {
   FakeRunner fake;
-  StudyOptions o = options_in("reuse");
+  const ScratchDir dir("test_studies_reuse");
+  StudyOptions o = options_in(dir);
   auto runs = run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet);
   ASSERT_TRUE(runs) << runs.error().describe();
   EXPECT_EQ(runs->size(), 4U);
@@ -154,7 +157,8 @@ TEST(Studies, GridSimulatesOnceAndReusesMatchingSimulations) {
 TEST(Studies, AFailedProcessNamesTheRunAndItsLog) {
   FakeRunner fake;
   fake.fail_process = 1;
-  StudyOptions o = options_in("fail");
+  const ScratchDir dir("test_studies_fail");
+  StudyOptions o = options_in(dir);
   auto runs = run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet);
   ASSERT_FALSE(runs);
   EXPECT_NE(runs.error().message.find("conifer seed 2"), std::string::npos) << runs.error().message;
@@ -166,7 +170,8 @@ TEST(Studies, AccuracyTableFlagsTargetsMetAndNotMet) {
   for (const double error_m : {0.002, 0.02}) {
     FakeRunner fake;
     fake.dbh_error_m = error_m;
-    StudyOptions o = options_in("accuracy");
+    const ScratchDir dir("test_studies_accuracy");
+    StudyOptions o = options_in(dir);
     auto runs = run_grid("accuracy", o, {{"default", "default", {}, ""}}, as_run(fake), kQuiet);
     ASSERT_TRUE(runs) << runs.error().describe();
     auto md = write_accuracy(*runs, o);
@@ -193,7 +198,8 @@ TEST(Studies, AccuracyTableFlagsTargetsMetAndNotMet) {
 TEST(Studies, FitterStudyWritesOneConfigPerFitterAndComparesThem) {
   FakeRunner fake;
   fake.dbh_error_m = 0.01;
-  StudyOptions o = options_in("fitters");
+  const ScratchDir dir("test_studies_fitters");
+  StudyOptions o = options_in(dir);
   auto variants = fitter_variants("", o.out_dir + "/configs");
   ASSERT_TRUE(variants) << variants.error().describe();
   ASSERT_EQ(variants->size(), 4U);
@@ -214,7 +220,8 @@ TEST(Studies, FitterStudyWritesOneConfigPerFitterAndComparesThem) {
 TEST(Studies, CoverageBucketsPoolOverRuns) {
   FakeRunner fake;
   fake.dbh_error_m = 0.01;
-  StudyOptions o = options_in("coverage");
+  const ScratchDir dir("test_studies_coverage");
+  StudyOptions o = options_in(dir);
   auto runs =
       run_grid("coverage", o, {{"all", "all", {"--reconstruct-all"}, ""}}, as_run(fake), kQuiet);
   ASSERT_TRUE(runs);
@@ -231,7 +238,8 @@ TEST(Studies, CoverageBucketsPoolOverRuns) {
 
 TEST(Studies, LoopClosureStudyHasThePapersRows) {
   FakeRunner fake;
-  StudyOptions o = options_in("loop");
+  const ScratchDir dir("test_studies_loop");
+  StudyOptions o = options_in(dir);
   o.scenarios = {"conifer"};
   o.seeds = {1};
   const auto variants = loop_closure_variants();
