@@ -544,26 +544,33 @@ std::uint32_t Mission::reconstruct_ready(bool all) {
     return reconstruct_ready_in_parallel(all, ready_trees_.capacity(), budget_s).done;
   }
   std::uint32_t done = 0, attempted = 0;
-  const auto start = std::chrono::steady_clock::now();
+  begin_pass(budget_s);
   for (const TreeRecord& t : tree_manager_.trees()) {
     if (!t.alive) continue;
     if (t.reconstructed) continue;
     if (!all && !tree_manager_.needs_reconstruction(t.id, poses_)) continue;
     // The budget: the trees left keep reconstructed = false and are taken up by the next call
     // (or while idle). A payload waiting behind the pass cuts it short as well.
-    if (budget_s > 0.0 && attempted > 0) {
-      const bool yield = degradation_.yield_while_nonzero != nullptr &&
-                         degradation_.yield_while_nonzero->load(std::memory_order_relaxed) > 0;
-      if (yield || elapsed_ms(start) >= budget_s * 1e3) {
-        ++counters_.reconstruction_budget_cuts;
-        if (yield) ++counters_.reconstruction_yields;
-        break;
-      }
-    }
+    if (pass_.should_stop(attempted)) break;
     ++attempted;
     if (reconstruct_tree(t.id)) ++done;
   }
+  count_pass_cut();
   return done;
+}
+
+void Mission::begin_pass(double budget_s) noexcept {
+  pass_.start = std::chrono::steady_clock::now();
+  pass_.budget_s = budget_s;
+  pass_.yield_while_nonzero = degradation_.yield_while_nonzero;
+  pass_.stopped.store(false, std::memory_order_relaxed);
+  pass_.yielded.store(false, std::memory_order_relaxed);
+}
+
+void Mission::count_pass_cut() noexcept {
+  if (!pass_.stopped.load(std::memory_order_relaxed)) return;
+  ++counters_.reconstruction_budget_cuts;
+  if (pass_.yielded.load(std::memory_order_relaxed)) ++counters_.reconstruction_yields;
 }
 
 bool Mission::ParallelPass::should_stop(std::size_t task) noexcept {
@@ -601,11 +608,7 @@ Mission::PassCount Mission::reconstruct_ready_in_parallel(bool all, std::size_t 
   if (ready_trees_.empty()) return {};
   ready_ok_.clear();
   (void)ready_ok_.try_resize(ready_trees_.size());
-  pass_.start = std::chrono::steady_clock::now();
-  pass_.budget_s = budget_s;
-  pass_.yield_while_nonzero = degradation_.yield_while_nonzero;
-  pass_.stopped.store(false, std::memory_order_relaxed);
-  pass_.yielded.store(false, std::memory_order_relaxed);
+  begin_pass(budget_s);
   const auto task = [](void* context, std::size_t i, std::size_t lane) {
     auto* self = static_cast<Mission*>(context);
     if (self->pass_.should_stop(i)) {
@@ -622,10 +625,7 @@ Mission::PassCount Mission::reconstruct_ready_in_parallel(bool all, std::size_t 
     ++count.attempted;
     if (finish_reconstruction(ready_trees_[i], ready_ok_[i] == kSucceeded)) ++count.done;
   }
-  if (pass_.stopped.load(std::memory_order_relaxed)) {
-    ++counters_.reconstruction_budget_cuts;
-    if (pass_.yielded.load(std::memory_order_relaxed)) ++counters_.reconstruction_yields;
-  }
+  count_pass_cut();
   collect_left_out_clusters();
   return count;
 }

@@ -371,6 +371,10 @@ class Mission {
     /// Whether task `task` (not the first) must be left for a later pass; sticky once true.
     bool should_stop(std::size_t task) noexcept;
   };
+  // A reconstruction pass (one lane or all): the budget's clock starts, then the counters
+  // record whether the budget or a waiting payload cut it short.
+  void begin_pass(double budget_s) noexcept;
+  void count_pass_cut() noexcept;
   static constexpr std::uint8_t kFailed = 0, kSucceeded = 1, kNotAttempted = 2;
   std::vector<ReconstructionLane> lanes_;
   FixedVector<std::uint32_t> ready_trees_;  // a parallel pass's trees
