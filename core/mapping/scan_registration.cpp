@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 namespace sylva {
@@ -52,6 +53,7 @@ Status ScanRegistration::configure(const PayloadRegistrationConfig& config,
                                    std::size_t max_points_per_scan) {
   config_ = config;
   if (!enabled()) {
+    planes_.allocate(0);
     voxels_.allocate(0);
     source_.allocate(0);
     touched_.allocate(0);
@@ -75,8 +77,12 @@ Status ScanRegistration::configure(const PayloadRegistrationConfig& config,
                     std::to_string(config.max_source_points) + "): no scan would ever match");
   }
   inverse_voxel_ = static_cast<float>(1.0 / config.map_voxel_m);
+  planes_.allocate(config.map_max_voxels);
   voxels_.allocate(config.map_max_voxels);
-  for (std::size_t i = 0; i < config.map_max_voxels; ++i) (void)voxels_.try_push_back(Voxel{});
+  for (std::size_t i = 0; i < config.map_max_voxels; ++i) {
+    (void)planes_.try_push_back(Plane{});
+    (void)voxels_.try_push_back(Voxel{});
+  }
   mask_ = config.map_max_voxels - 1;
   hash_shift_ = 64 - std::countr_zero(config.map_max_voxels);
   // Open addressing stays fast below three quarters full.
@@ -91,7 +97,10 @@ Status ScanRegistration::configure(const PayloadRegistrationConfig& config,
 
 void ScanRegistration::reset() {
   // Only the voxels the payload used: the map's pages stay as cold as the payload left them.
-  for (const std::uint32_t s : used_slots_) voxels_[s] = Voxel{};
+  for (const std::uint32_t s : used_slots_) {
+    planes_[s] = Plane{};
+    voxels_[s] = Voxel{};
+  }
   used_slots_.clear();
   used_voxels_ = 0;
   scan_index_ = 0;
@@ -110,34 +119,34 @@ std::size_t ScanRegistration::slot_of(std::int64_t key) const {
   return static_cast<std::size_t>(h >> hash_shift_) & mask_;
 }
 
-const ScanRegistration::Voxel* ScanRegistration::find(std::int64_t key) const {
+std::size_t ScanRegistration::find(std::int64_t key) const {
   for (std::size_t s = slot_of(key);; s = (s + 1) & mask_) {
-    const Voxel& v = voxels_[s];
-    if (v.key == key) return &v;
-    if (v.key == kEmpty) return nullptr;
+    if (planes_[s].key == key) return s;
+    if (planes_[s].key == kEmpty) return SIZE_MAX;
   }
 }
 
 ScanRegistration::Voxel* ScanRegistration::find_or_insert(std::int64_t key) {
   for (std::size_t s = slot_of(key);; s = (s + 1) & mask_) {
-    Voxel& v = voxels_[s];
-    if (v.key == key) return &v;
-    if (v.key == kEmpty) {
+    if (planes_[s].key == key) return &voxels_[s];
+    if (planes_[s].key == kEmpty) {
       if (used_voxels_ >= max_used_voxels_) return nullptr;
-      v.key = key;
+      planes_[s].key = key;
       ++used_voxels_;
       (void)used_slots_.try_push_back(static_cast<std::uint32_t>(s));
-      return &v;
+      return &voxels_[s];
     }
   }
 }
 
-void ScanRegistration::refit_plane(Voxel& v) const {
-  v.normal.setZero();
+void ScanRegistration::refit_plane(std::size_t slot) {
+  const Voxel& v = voxels_[slot];
+  Plane& plane = planes_[slot];
+  plane.normal.setZero();
   const auto voxel_m = static_cast<float>(config_.map_voxel_m);
   const float n = static_cast<float>(v.count);
   const Eigen::Vector3f local = v.sum / n;
-  v.mean = corner_of(v.key, voxel_m) + Eigen::Vector3f::Constant(0.5f * voxel_m) + local;
+  plane.mean = corner_of(plane.key, voxel_m) + Eigen::Vector3f::Constant(0.5f * voxel_m) + local;
   if (v.count < static_cast<std::uint32_t>(std::max(config_.min_voxel_points, 3))) return;
   Eigen::Matrix3f cov;
   cov << v.sxx / n, v.sxy / n, v.sxz / n,  //
@@ -153,7 +162,7 @@ void ScanRegistration::refit_plane(Voxel& v) const {
       values(1) < static_cast<float>(config_.min_planarity) * values(2)) {
     return;
   }
-  v.normal = eigen.eigenvectors().col(0).normalized();
+  plane.normal = eigen.eigenvectors().col(0).normalized();
 }
 
 void ScanRegistration::insert(std::span<const Point3f> points,
@@ -189,7 +198,7 @@ void ScanRegistration::insert(std::span<const Point3f> points,
       (void)touched_.try_push_back(static_cast<std::uint32_t>(v - voxels_.data()));
     }
   }
-  for (const std::uint32_t s : touched_) refit_plane(voxels_[s]);
+  for (const std::uint32_t s : touched_) refit_plane(s);
 }
 
 bool ScanRegistration::solve_step(const Eigen::Isometry3d& estimate, const Eigen::Vector3d& pivot,
@@ -217,12 +226,21 @@ bool ScanRegistration::solve_step(const Eigen::Isometry3d& estimate, const Eigen
     const std::int64_t sx = frac.x() < 0.5f ? -1 : 1;
     const std::int64_t sy = frac.y() < 0.5f ? -1 : 1;
     const std::int64_t sz = frac.z() < 0.5f ? -1 : 1;
-    const Voxel* best = nullptr;
+    // The eight keys' home slots are fetched together, then probed in the same order as
+    // before (the first of equally near voxels wins).
+    std::int64_t keys[8];
+    for (int c = 0; c < 8; ++c) {
+      keys[c] = pack(ix + ((c & 1) != 0 ? sx : 0), iy + ((c & 2) != 0 ? sy : 0),
+                     iz + ((c & 4) != 0 ? sz : 0));
+      __builtin_prefetch(&planes_[slot_of(keys[c])]);
+    }
+    const Plane* best = nullptr;
     float best_d2 = max_match2;
     for (int c = 0; c < 8; ++c) {
-      const Voxel* v = find(pack(ix + ((c & 1) != 0 ? sx : 0), iy + ((c & 2) != 0 ? sy : 0),
-                                 iz + ((c & 4) != 0 ? sz : 0)));
-      if (v == nullptr || v->normal.isZero()) continue;
+      const std::size_t slot = find(keys[c]);
+      if (slot == SIZE_MAX) continue;
+      const Plane* v = &planes_[slot];
+      if (v->normal.isZero()) continue;
       const float d2 = (x - v->mean).squaredNorm();
       if (d2 < best_d2) {
         best_d2 = d2;

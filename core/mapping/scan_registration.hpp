@@ -58,27 +58,33 @@ class ScanRegistration {
   [[nodiscard]] const RegistrationStats& stats() const noexcept { return stats_; }
   [[nodiscard]] std::size_t map_voxels() const noexcept { return used_voxels_; }
   [[nodiscard]] std::uint64_t buffer_bytes() const noexcept {
-    return sylva::buffer_bytes_of(voxels_, used_slots_, source_, touched_);
+    return sylva::buffer_bytes_of(planes_, voxels_, used_slots_, source_, touched_);
   }
 
-  /// One voxel of the map: its points' sums and the plane fitted to them.
-  struct Voxel {
+  /// One slot of the map as the matching reads it: the voxel's key and the plane fitted to its
+  /// points (32 B, two to a cache line).
+  struct Plane {
     std::int64_t key = kEmpty;
+    Eigen::Vector3f mean{Eigen::Vector3f::Zero()};    ///< anchor frame
+    Eigen::Vector3f normal{Eigen::Vector3f::Zero()};  ///< zero when the points are not flat
+  };
+  static_assert(sizeof(Plane) == 32);
+  /// The same slot's point sums, which only the insertion reads.
+  struct Voxel {
     std::uint32_t count = 0;
     std::uint32_t touched_scan = 0;
     Eigen::Vector3f sum{Eigen::Vector3f::Zero()};  ///< relative to the voxel's centre
     float sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
-    Eigen::Vector3f mean{Eigen::Vector3f::Zero()};    ///< anchor frame
-    Eigen::Vector3f normal{Eigen::Vector3f::Zero()};  ///< zero when the points are not flat
   };
   static constexpr std::int64_t kEmpty = INT64_MIN;
 
  private:
   [[nodiscard]] std::int64_t key_of(const Eigen::Vector3f& p) const;
   [[nodiscard]] std::size_t slot_of(std::int64_t key) const;
-  [[nodiscard]] const Voxel* find(std::int64_t key) const;
+  /// The slot holding `key`, or SIZE_MAX.
+  [[nodiscard]] std::size_t find(std::int64_t key) const;
   Voxel* find_or_insert(std::int64_t key);
-  void refit_plane(Voxel& v) const;
+  void refit_plane(std::size_t slot);
   void insert(std::span<const Point3f> points, const Eigen::Vector3d& sensor_anchor);
   /// One Gauss-Newton step of the point-to-plane match, linearised about `pivot` (the corrected
   /// sensor); false when too few planes matched.
@@ -87,7 +93,11 @@ class ScanRegistration {
 
   PayloadRegistrationConfig config_{};
   float inverse_voxel_ = 10.0f;
-  FixedVector<Voxel> voxels_;  // open addressing, power-of-two size
+  // Open addressing, power-of-two size, in two arrays of the same slots. The matching probes
+  // eight slots per point and iteration and reads only planes_ (32 B a slot, where key, sums and
+  // plane together took 80 B): fewer cache lines, so more of them stay cached between scans.
+  FixedVector<Plane> planes_;
+  FixedVector<Voxel> voxels_;
   std::size_t mask_ = 0;
   int hash_shift_ = 46;
   FixedVector<std::uint32_t> used_slots_;  // the voxels reset() must clear
