@@ -1,13 +1,16 @@
-// Throughput of the voxel filter and the CSF on payload-sized synthetic clouds (a 40 m box), with
-// the heap allocations of each steady-state call reported as the counter "allocs_per_call".
+// Throughput of the payload's stages before segmentation on synthetic clouds (a 40 m box): the
+// voxel filter, the scan registration and the CSF, with the heap allocations of each
+// steady-state call reported as the counter "allocs_per_call".
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
 
 #include "core/algo/voxel_filter.hpp"
 #include "core/base/alloc_guard.hpp"
+#include "core/mapping/scan_registration.hpp"
 #include "core/terrain/csf.hpp"
 
 namespace sylva {
@@ -105,6 +108,64 @@ void BM_VoxelFilterFinish(benchmark::State& state) {
   state.counters["runs"] = static_cast<double>(runs);
 }
 BENCHMARK(BM_VoxelFilterFinish)->Arg(5'000'000)->Unit(benchmark::kMillisecond);
+
+// One payload's scan registration: 200 scans 10 cm apart along a 20 m walk through forest(),
+// each the points within 14 m of the sensor (about 60 k) placed with an odometry that drifts
+// 1 cm and 0.05 degrees of yaw per scan, registered with the default configuration.
+void BM_ScanRegistration(benchmark::State& state) {
+  constexpr int kScans = 200;
+  const auto world = forest(220'000);
+  std::vector<std::vector<Point3f>> scans(kScans);
+  std::vector<Eigen::Vector3d> sensors(kScans);
+  std::size_t most = 0;
+  for (int i = 0; i < kScans; ++i) {
+    const Eigen::Vector3d sensor(-10.0 + 0.1 * i, 0.0, 1.5);
+    Eigen::Isometry3d drift = Eigen::Isometry3d::Identity();
+    drift.linear() =
+        Eigen::AngleAxisd(0.05 * i * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    drift.translation() = Eigen::Vector3d(0.0, 0.01 * i, 0.0);
+    for (const Point3f& p : world) {
+      const Eigen::Vector3d w(p.x_m, p.y_m, p.z_m);
+      if ((w - sensor).norm() > 14.0) continue;
+      const Eigen::Vector3d placed = drift * w;
+      scans[static_cast<std::size_t>(i)].push_back({static_cast<float>(placed.x()),
+                                                    static_cast<float>(placed.y()),
+                                                    static_cast<float>(placed.z())});
+    }
+    sensors[static_cast<std::size_t>(i)] = drift * sensor;
+    most = std::max(most, scans[static_cast<std::size_t>(i)].size());
+  }
+  ScanRegistration registration;
+  if (!registration.configure(PayloadRegistrationConfig{}, most).ok()) {
+    state.SkipWithError("configure failed");
+  }
+  std::vector<Point3f> work(most);
+  std::uint64_t allocations = 0, calls = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    registration.reset();
+    state.ResumeTiming();
+    allocations += alloc_guard::count_allocations([&] {
+      for (int i = 0; i < kScans; ++i) {
+        const auto& scan = scans[static_cast<std::size_t>(i)];
+        std::copy(scan.begin(), scan.end(), work.begin());
+        benchmark::DoNotOptimize(registration.register_scan(
+            std::span<Point3f>(work.data(), scan.size()), sensors[static_cast<std::size_t>(i)]));
+      }
+    });
+    ++calls;
+  }
+  const RegistrationStats& stats = registration.stats();
+  state.counters["allocs_per_call"] =
+      static_cast<double>(allocations) / static_cast<double>(calls ? calls : 1);
+  state.counters["points_per_scan"] = static_cast<double>(most);
+  state.counters["registered_share"] =
+      static_cast<double>(stats.scans_registered) /
+      static_cast<double>(std::max<std::uint64_t>(
+          1, stats.scans_registered + stats.scans_few_matches + stats.scans_step_too_large));
+  state.counters["map_voxels"] = static_cast<double>(registration.map_voxels());
+}
+BENCHMARK(BM_ScanRegistration)->Unit(benchmark::kMillisecond);
 
 void BM_Csf(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
