@@ -110,7 +110,7 @@ void BM_VoxelFilterFinish(benchmark::State& state) {
 BENCHMARK(BM_VoxelFilterFinish)->Arg(5'000'000)->Unit(benchmark::kMillisecond);
 
 // One payload's scan registration: 200 scans 10 cm apart along a 20 m walk through forest(),
-// each the points within 14 m of the sensor (about 60 k) placed with an odometry that drifts
+// each the points within 14 m of the sensor (up to 103 k) placed with an odometry that drifts
 // 1 cm and 0.05 degrees of yaw per scan, registered with the default configuration.
 void BM_ScanRegistration(benchmark::State& state) {
   constexpr int kScans = 200;
