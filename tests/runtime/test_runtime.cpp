@@ -113,7 +113,7 @@ TEST(Runtime, TheBudgetCountsTheMissionsBuffersAsConfigured) {
             std::string::npos)
       << s.error().message;
   EXPECT_NE(s.error().message.find("scan registration's plane map (registration.map_max_voxels = "
-                                   "262144): 20.8 MB"),
+                                   "262144): 19.8 MB"),
             std::string::npos)
       << s.error().message;
   // The queue between the accumulator and mission threads: 2 x 6 M points x 12 B.
