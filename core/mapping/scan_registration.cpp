@@ -122,7 +122,7 @@ std::size_t ScanRegistration::slot_of(std::int64_t key) const {
 std::size_t ScanRegistration::find(std::int64_t key) const {
   for (std::size_t s = slot_of(key);; s = (s + 1) & mask_) {
     if (planes_[s].key == key) return s;
-    if (planes_[s].key == kEmpty) return SIZE_MAX;
+    if (planes_[s].key == kEmpty) return kNoSlot;
   }
 }
 
@@ -226,8 +226,8 @@ bool ScanRegistration::solve_step(const Eigen::Isometry3d& estimate, const Eigen
     const std::int64_t sx = frac.x() < 0.5f ? -1 : 1;
     const std::int64_t sy = frac.y() < 0.5f ? -1 : 1;
     const std::int64_t sz = frac.z() < 0.5f ? -1 : 1;
-    // The eight keys' home slots are fetched together, then probed in the same order as
-    // before (the first of equally near voxels wins).
+    // The eight keys' home slots are fetched together, then probed in order c = 0..7 (the
+    // first of equally near planes wins).
     std::int64_t keys[8];
     for (int c = 0; c < 8; ++c) {
       keys[c] = pack(ix + ((c & 1) != 0 ? sx : 0), iy + ((c & 2) != 0 ? sy : 0),
@@ -238,13 +238,13 @@ bool ScanRegistration::solve_step(const Eigen::Isometry3d& estimate, const Eigen
     float best_d2 = max_match2;
     for (int c = 0; c < 8; ++c) {
       const std::size_t slot = find(keys[c]);
-      if (slot == SIZE_MAX) continue;
-      const Plane* v = &planes_[slot];
-      if (v->normal.isZero()) continue;
-      const float d2 = (x - v->mean).squaredNorm();
+      if (slot == kNoSlot) continue;
+      const Plane& plane = planes_[slot];
+      if (plane.normal.isZero()) continue;
+      const float d2 = (x - plane.mean).squaredNorm();
       if (d2 < best_d2) {
         best_d2 = d2;
-        best = v;
+        best = &plane;
       }
     }
     if (best == nullptr) continue;

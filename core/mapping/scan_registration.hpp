@@ -81,7 +81,8 @@ class ScanRegistration {
  private:
   [[nodiscard]] std::int64_t key_of(const Eigen::Vector3f& p) const;
   [[nodiscard]] std::size_t slot_of(std::int64_t key) const;
-  /// The slot holding `key`, or SIZE_MAX.
+  static constexpr std::size_t kNoSlot = SIZE_MAX;
+  /// The slot holding `key`, or kNoSlot.
   [[nodiscard]] std::size_t find(std::int64_t key) const;
   Voxel* find_or_insert(std::int64_t key);
   void refit_plane(std::size_t slot);
